@@ -1,0 +1,67 @@
+//! The error type of muplace-core.
+
+/// Everything that can go wrong when a device is built or a map is sampled.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CoreError {
+    /// A device parameter is not a finite, positive number where one is required.
+    #[error("`{key}` must be a finite number greater than 0, found {value}")]
+    NotPositive {
+        /// The parameter's key, as in the spec file.
+        key: &'static str,
+        /// The value found.
+        value: f64,
+    },
+    /// A parameter is not finite.
+    #[error("`{key}` must be a finite number, found {value}")]
+    NotFinite {
+        /// The parameter's key.
+        key: &'static str,
+        /// The value found.
+        value: f64,
+    },
+    /// A range has its ends the wrong way round or is empty.
+    #[error("`{key}` must be a range [min, max] with min < max, found [{min}, {max}]")]
+    BadRange {
+        /// The parameter's key.
+        key: &'static str,
+        /// The lower end found.
+        min: f64,
+        /// The upper end found.
+        max: f64,
+    },
+    /// A limit table's rows are inconsistent.
+    #[error("invalid joint-limit table `{key}`: {reason}")]
+    BadLimitTable {
+        /// The table's key (`theta2`, `theta3_min` or `theta3_max`).
+        key: &'static str,
+        /// What is wrong, in words.
+        reason: String,
+    },
+    /// A device name that is not built in.
+    #[error("unknown device model `{name}`; built-in models are: {known}")]
+    UnknownDevice {
+        /// The name asked for.
+        name: String,
+        /// The built-in names, comma separated.
+        known: String,
+    },
+    /// An index name that does not exist.
+    #[error("unknown manipulability index `{name}`; expected one of: inverse-condition, yoshikawa, min-singular-value")]
+    UnknownIndex {
+        /// The name asked for.
+        name: String,
+    },
+    /// A map would need more grid nodes than the memory cap allows.
+    #[error("a manipulability map at {spacing_mm} mm spacing needs {nodes} grid nodes, more than the cap of {cap}; use a spacing of at least {suggested_mm:.2} mm")]
+    MapTooLarge {
+        /// The spacing asked for, mm.
+        spacing_mm: f64,
+        /// The nodes it would need.
+        nodes: u64,
+        /// The cap.
+        cap: u64,
+        /// The smallest spacing that fits, mm.
+        suggested_mm: f64,
+    },
+}

@@ -1,0 +1,49 @@
+//! # muplace-core: kinematics and manipulability
+//!
+//! The bottom layer of muplace. It knows positional manipulators and nothing about effective workspaces.
+//!
+//! ## Design
+//! - [`Device`] is the trait of a 3-joint positional manipulator: forward and inverse kinematics, the 3×3
+//!   translational Jacobian, joint limits and reachability. Its default methods compute every manipulability
+//!   index from the Jacobian's singular values (nalgebra's SVD), so a new device only has to supply kinematics.
+//! - [`PhantomDevice`] is the PHANToM family (SPEC §1): the built-in `phantom-omni` and custom devices with other
+//!   link lengths and limit tables. It overrides the defaults with the closed form of the singular values
+//!   (`H` and the two singular values of the planar block), which needs no trigonometry: σ depends only on the
+//!   horizontal reach `H` and the distance `L = |p|` through the law of cosines.
+//! - Units: millimetres and degrees at every interface; [`JointAngles`] stores radians and converts at its
+//!   constructors and accessors, so radians never leak out by accident.
+//! - The user frame of a spec ([`UserFrame`]) is applied in exactly one place: every user-facing evaluator in this
+//!   crate ([`evaluate_points`], [`ManipulabilityMap`], [`RealWorkspace`]) takes and returns user-frame points and
+//!   converts through [`UserFrame::to_device`].
+//! - [`ManipulabilityMap`] samples μ on a grid once and interpolates. Devices whose μ does not depend on the yaw
+//!   joint (the PHANToM family, paper §4.2) get a 2-D map over horizontal reach and height; others a 3-D map.
+//!   Reachability is never interpolated: it is decided exactly, so the real-workspace boundary stays sharp.
+//! - Batch evaluation is parallel with rayon and deterministic: each point's result depends on that point only.
+
+mod angles;
+mod batch;
+mod device;
+mod error;
+mod frame;
+mod index;
+mod limits;
+mod map;
+mod phantom;
+mod quadrature;
+mod workspace;
+
+pub use angles::JointAngles;
+pub use batch::{PointManipulability, evaluate_points};
+pub use device::{Device, JointRange};
+pub use error::CoreError;
+pub use frame::UserFrame;
+pub use index::ManipulabilityIndex;
+pub use limits::LimitTable;
+pub use map::{ManipulabilityMap, MapKind};
+pub use phantom::{PhantomDevice, PhantomParams, builtin_devices};
+pub use workspace::RealWorkspace;
+
+/// A point or vector in millimetres.
+pub type Point = nalgebra::Point3<f64>;
+/// A 3-vector in millimetres.
+pub type Vector = nalgebra::Vector3<f64>;

@@ -1,0 +1,3 @@
+//! # muplace-geometry: effective workspaces and μ_v
+//!
+//! (Being built.)

@@ -1,0 +1,2 @@
+//! The `muplace` command-line tool.
+fn main() {}
