@@ -67,7 +67,10 @@ pub trait Device: Send + Sync + std::fmt::Debug {
     /// exists outside the joint limits.
     fn manipulability(&self, point: &Point, index: ManipulabilityIndex) -> (Option<f64>, bool) {
         match self.inverse(point) {
-            Some(q) => (Some(index.from_singular_values(self.singular_values(&q))), self.within_limits(&q)),
+            Some(q) => (
+                Some(index.from_singular_values(self.singular_values(&q))),
+                self.within_limits(&q),
+            ),
             None => (None, false),
         }
     }
@@ -91,7 +94,8 @@ pub trait Device: Send + Sync + std::fmt::Debug {
                 let mut n = 0;
                 for j in 0..ny {
                     for i in 0..nx {
-                        let p = lo + Vector::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * spacing;
+                        let p = lo
+                            + Vector::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * spacing;
                         n += usize::from(self.reachable(&p));
                     }
                 }
@@ -99,5 +103,48 @@ pub trait Device: Send + Sync + std::fmt::Debug {
             })
             .sum();
         reachable as f64 * spacing.powi(3)
+    }
+}
+
+/// A shared device is a device: lets `Arc<dyn Device>` go wherever a device does.
+impl<D: Device + ?Sized> Device for std::sync::Arc<D> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn joint_count(&self) -> usize {
+        (**self).joint_count()
+    }
+    fn joint_ranges(&self) -> [JointRange; 3] {
+        (**self).joint_ranges()
+    }
+    fn forward(&self, joints: &JointAngles) -> Point {
+        (**self).forward(joints)
+    }
+    fn inverse(&self, point: &Point) -> Option<JointAngles> {
+        (**self).inverse(point)
+    }
+    fn jacobian(&self, joints: &JointAngles) -> Matrix3<f64> {
+        (**self).jacobian(joints)
+    }
+    fn within_limits(&self, joints: &JointAngles) -> bool {
+        (**self).within_limits(joints)
+    }
+    fn reachable(&self, point: &Point) -> bool {
+        (**self).reachable(point)
+    }
+    fn singular_values(&self, joints: &JointAngles) -> [f64; 3] {
+        (**self).singular_values(joints)
+    }
+    fn yaw_symmetric(&self) -> bool {
+        (**self).yaw_symmetric()
+    }
+    fn manipulability(&self, point: &Point, index: ManipulabilityIndex) -> (Option<f64>, bool) {
+        (**self).manipulability(point, index)
+    }
+    fn workspace_bounds(&self) -> (Point, Point) {
+        (**self).workspace_bounds()
+    }
+    fn workspace_volume(&self) -> f64 {
+        (**self).workspace_volume()
     }
 }

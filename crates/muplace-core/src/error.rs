@@ -47,13 +47,17 @@ pub enum CoreError {
         known: String,
     },
     /// An index name that does not exist.
-    #[error("unknown manipulability index `{name}`; expected one of: inverse-condition, yoshikawa, min-singular-value")]
+    #[error(
+        "unknown manipulability index `{name}`; expected one of: inverse-condition, yoshikawa, min-singular-value"
+    )]
     UnknownIndex {
         /// The name asked for.
         name: String,
     },
     /// A map would need more grid nodes than the memory cap allows.
-    #[error("a manipulability map at {spacing_mm} mm spacing needs {nodes} grid nodes, more than the cap of {cap}; use a spacing of at least {suggested_mm:.2} mm")]
+    #[error(
+        "a manipulability map at {spacing_mm} mm spacing needs {nodes} grid nodes, more than the cap of {cap}; use a spacing of at least {suggested_mm:.2} mm"
+    )]
     MapTooLarge {
         /// The spacing asked for, mm.
         spacing_mm: f64,

@@ -74,10 +74,17 @@ impl PhantomDevice {
     /// # Errors
     /// [`CoreError::UnknownDevice`] listing the built-in names.
     pub fn builtin(name: &str) -> Result<Self, CoreError> {
-        builtin_devices().into_iter().find(|d| d.name() == name).ok_or_else(|| CoreError::UnknownDevice {
-            name: name.to_owned(),
-            known: builtin_devices().iter().map(|d| d.name().to_owned()).collect::<Vec<_>>().join(", "),
-        })
+        builtin_devices()
+            .into_iter()
+            .find(|d| d.name() == name)
+            .ok_or_else(|| CoreError::UnknownDevice {
+                name: name.to_owned(),
+                known: builtin_devices()
+                    .iter()
+                    .map(|d| d.name().to_owned())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
     }
 
     /// A custom device of the family, validated: finite positive link lengths and a proper θ1 range (the limit
@@ -103,18 +110,32 @@ impl PhantomDevice {
         let [lo, hi] = params.theta1_deg;
         for value in [lo, hi] {
             if !value.is_finite() {
-                return Err(CoreError::NotFinite { key: "theta1", value });
+                return Err(CoreError::NotFinite {
+                    key: "theta1",
+                    value,
+                });
             }
         }
         if lo >= hi || hi - lo > 360.0 {
-            return Err(CoreError::BadRange { key: "theta1", min: lo, max: hi });
+            return Err(CoreError::BadRange {
+                key: "theta1",
+                min: lo,
+                max: hi,
+            });
         }
         Ok(Self::build(params))
     }
 
     fn build(params: PhantomParams) -> Self {
-        let theta1 = (params.theta1_deg[0].to_radians(), params.theta1_deg[1].to_radians());
-        let mut device = Self { params, theta1, bounds: (Point::origin(), Point::origin()) };
+        let theta1 = (
+            params.theta1_deg[0].to_radians(),
+            params.theta1_deg[1].to_radians(),
+        );
+        let mut device = Self {
+            params,
+            theta1,
+            bounds: (Point::origin(), Point::origin()),
+        };
         device.bounds = device.compute_bounds();
         device
     }
@@ -156,7 +177,8 @@ impl PhantomDevice {
     #[inline]
     #[must_use]
     pub fn planar_reachable(&self, h: f64, y: f64) -> bool {
-        self.planar_inverse(h, y).is_some_and(|(t2, t3)| self.planar_within_limits(t2, t3))
+        self.planar_inverse(h, y)
+            .is_some_and(|(t2, t3)| self.planar_within_limits(t2, t3))
     }
 
     /// Whether the direction of `(x, z)` lies in the yaw range: θ1 = atan2(x, z) ∈ [θ1min, θ1max].
@@ -166,7 +188,9 @@ impl PhantomDevice {
         let theta1 = x.atan2(z);
         let (lo, hi) = self.theta1;
         // A range wider than (−π, π] may wrap: test the angle and its turns.
-        [theta1, theta1 - 2.0 * PI, theta1 + 2.0 * PI].iter().any(|t| (lo..=hi).contains(t))
+        [theta1, theta1 - 2.0 * PI, theta1 + 2.0 * PI]
+            .iter()
+            .any(|t| (lo..=hi).contains(t))
     }
 
     /// The three singular values `(H, s+, s−)` of the Jacobian in closed form, from the horizontal reach `h` and
@@ -192,17 +216,25 @@ impl PhantomDevice {
     #[inline]
     #[must_use]
     pub fn planar_manipulability(&self, h: f64, y: f64, index: ManipulabilityIndex) -> Option<f64> {
-        self.closed_form_singular_values(h, h * h + y * y).map(|sv| index.from_singular_values(sv))
+        self.closed_form_singular_values(h, h * h + y * y)
+            .map(|sv| index.from_singular_values(sv))
     }
 
     fn compute_bounds(&self) -> (Point, Point) {
         // The planar extent of the reachable region is the image of the joint domain: sample it densely.
-        let (mut h_lo, mut h_hi, mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut h_lo, mut h_hi, mut y_lo, mut y_hi) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         let (t2_lo, t2_hi) = self.params.limits.theta2_range();
         let steps = 400;
         for i in 0..=steps {
             let t2 = t2_lo + (t2_hi - t2_lo) * f64::from(i) / f64::from(steps);
-            let Some((t3_lo, t3_hi)) = self.params.limits.theta3_range(t2) else { continue };
+            let Some((t3_lo, t3_hi)) = self.params.limits.theta3_range(t2) else {
+                continue;
+            };
             for j in 0..=steps {
                 let t3 = t3_lo + (t3_hi - t3_lo) * f64::from(j) / f64::from(steps);
                 let (h, y) = self.planar_forward(t2, t3);
@@ -216,8 +248,14 @@ impl PhantomDevice {
         let (t1_lo, t1_hi) = self.theta1;
         let mut x = (f64::INFINITY, f64::NEG_INFINITY);
         let mut z = (f64::INFINITY, f64::NEG_INFINITY);
-        let mut yaw_samples: Vec<f64> = (0..=360).map(|k| t1_lo + (t1_hi - t1_lo) * f64::from(k) / 360.0).collect();
-        yaw_samples.extend((-4..=4).map(|k| f64::from(k) * PI / 2.0).filter(|t| (t1_lo..=t1_hi).contains(t)));
+        let mut yaw_samples: Vec<f64> = (0..=360)
+            .map(|k| t1_lo + (t1_hi - t1_lo) * f64::from(k) / 360.0)
+            .collect();
+        yaw_samples.extend(
+            (-4..=4)
+                .map(|k| f64::from(k) * PI / 2.0)
+                .filter(|t| (t1_lo..=t1_hi).contains(t)),
+        );
         for t1 in yaw_samples {
             let (s, c) = t1.sin_cos();
             for h in [h_lo, h_hi] {
@@ -226,7 +264,10 @@ impl PhantomDevice {
             }
         }
         // Pad by a millimetre so that grids built on the box enclose the sampled extremes.
-        (Point::new(x.0 - 1.0, y_lo - 1.0, z.0 - 1.0), Point::new(x.1 + 1.0, y_hi + 1.0, z.1 + 1.0))
+        (
+            Point::new(x.0 - 1.0, y_lo - 1.0, z.0 - 1.0),
+            Point::new(x.1 + 1.0, y_hi + 1.0, z.1 + 1.0),
+        )
     }
 
     /// Forward kinematics in the arm's plane: `(r, y)` for `(θ2, θ3)` in radians.
@@ -237,7 +278,6 @@ impl PhantomDevice {
         let (s3, c3) = theta3.sin_cos();
         (l1 * c2 + l2 * s3, l1 * s2 - l2 * c3)
     }
-
 }
 
 impl Device for PhantomDevice {
@@ -248,8 +288,15 @@ impl Device for PhantomDevice {
     fn joint_ranges(&self) -> [JointRange; 3] {
         let (t2_lo, t2_hi) = self.params.limits.theta2_range();
         let (t3_lo, t3_hi) = self.params.limits.theta3_envelope();
-        let deg = |lo: f64, hi: f64| JointRange { min_deg: lo.to_degrees(), max_deg: hi.to_degrees() };
-        [deg(self.theta1.0, self.theta1.1), deg(t2_lo, t2_hi), deg(t3_lo, t3_hi)]
+        let deg = |lo: f64, hi: f64| JointRange {
+            min_deg: lo.to_degrees(),
+            max_deg: hi.to_degrees(),
+        };
+        [
+            deg(self.theta1.0, self.theta1.1),
+            deg(t2_lo, t2_hi),
+            deg(t3_lo, t3_hi),
+        ]
     }
 
     fn forward(&self, joints: &JointAngles) -> Point {
@@ -262,7 +309,8 @@ impl Device for PhantomDevice {
     fn inverse(&self, point: &Point) -> Option<JointAngles> {
         let theta1 = point.x.atan2(point.z);
         let h = point.x.hypot(point.z);
-        self.planar_inverse(h, point.y).map(|(t2, t3)| JointAngles::from_radians([theta1, t2, t3]))
+        self.planar_inverse(h, point.y)
+            .map(|(t2, t3)| JointAngles::from_radians([theta1, t2, t3]))
     }
 
     fn jacobian(&self, joints: &JointAngles) -> Matrix3<f64> {
@@ -291,17 +339,20 @@ impl Device for PhantomDevice {
     }
 
     fn reachable(&self, point: &Point) -> bool {
-        self.yaw_reachable(point.x, point.z) && self.planar_reachable(point.x.hypot(point.z), point.y)
+        self.yaw_reachable(point.x, point.z)
+            && self.planar_reachable(point.x.hypot(point.z), point.y)
     }
 
     fn singular_values(&self, joints: &JointAngles) -> [f64; 3] {
         let p = self.forward(joints);
         let h = p.x.hypot(p.z);
-        let mut values = self.closed_form_singular_values(h, p.coords.norm_squared()).unwrap_or_else(|| {
-            // Numerically on the edge of reach (|sin(θ3 − θ2)| rounding past 1): fall back to the SVD.
-            let svd = self.jacobian(joints).svd(false, false);
-            svd.singular_values.into()
-        });
+        let mut values = self
+            .closed_form_singular_values(h, p.coords.norm_squared())
+            .unwrap_or_else(|| {
+                // Numerically on the edge of reach (|sin(θ3 − θ2)| rounding past 1): fall back to the SVD.
+                let svd = self.jacobian(joints).svd(false, false);
+                svd.singular_values.into()
+            });
         values.sort_by(|a, b| b.total_cmp(a));
         values
     }
@@ -312,7 +363,9 @@ impl Device for PhantomDevice {
 
     fn manipulability(&self, point: &Point, index: ManipulabilityIndex) -> (Option<f64>, bool) {
         let h = point.x.hypot(point.z);
-        let value = self.closed_form_singular_values(h, point.coords.norm_squared()).map(|sv| index.from_singular_values(sv));
+        let value = self
+            .closed_form_singular_values(h, point.coords.norm_squared())
+            .map(|sv| index.from_singular_values(sv));
         (value, value.is_some() && self.reachable(point))
     }
 

@@ -1,6 +1,5 @@
 //! Integration tests of muplace-core against independent oracles: finite differences, closed forms written
 //! here from SPEC §1, and brute-force integrals with their own inverse kinematics.
 
-mod oracle;
 mod properties;
 mod workspace;

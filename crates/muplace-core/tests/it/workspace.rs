@@ -6,17 +6,33 @@ use muplace_core::{
     Device, ManipulabilityIndex, ManipulabilityMap, PhantomDevice, Point, RealWorkspace, UserFrame,
 };
 
-use crate::oracle;
+use muplace_testkit as oracle;
 
 #[test]
 fn the_highest_inverse_condition_is_l1_over_l2() {
     // σ−/σ+ ≤ l1/l2 with equality where cos(θ2 − θ3) = ±1, and μ = min(H, σ−)/max(H, σ+) ≤ σ−/σ+, so the
     // supremum over the RW is 129/133, attained where θ3 = θ2 and 129 ≤ H ≤ 133 (e.g. θ2 = θ3 = 0).
-    let rw = RealWorkspace::analyse(&PhantomDevice::omni(), &UserFrame::default(), ManipulabilityIndex::InverseCondition, 0.5);
+    let rw = RealWorkspace::analyse(
+        &PhantomDevice::omni(),
+        &UserFrame::default(),
+        ManipulabilityIndex::InverseCondition,
+        0.5,
+    );
     let bound = oracle::L1 / oracle::L2;
-    assert!(rw.mu_max <= bound + 1e-12, "{} exceeds the bound {bound}", rw.mu_max);
-    assert!(rw.mu_max > bound - 2e-4, "{} is far below {bound}", rw.mu_max);
-    assert!(oracle::reachable(rw.mu_max_at_mm), "the maximum is reported at an unreachable point");
+    assert!(
+        rw.mu_max <= bound + 1e-12,
+        "{} exceeds the bound {bound}",
+        rw.mu_max
+    );
+    assert!(
+        rw.mu_max > bound - 2e-4,
+        "{} is far below {bound}",
+        rw.mu_max
+    );
+    assert!(
+        oracle::reachable(rw.mu_max_at_mm),
+        "the maximum is reported at an unreachable point"
+    );
 }
 
 #[test]
@@ -41,7 +57,10 @@ fn workspace_volume_matches_a_brute_force_count() {
     }
     let brute = count as f64 * h * h * h;
     let volume = omni.workspace_volume();
-    assert!((volume - brute).abs() / brute < 2e-3, "quadrature {volume} vs brute force {brute}");
+    assert!(
+        (volume - brute).abs() / brute < 2e-3,
+        "quadrature {volume} vs brute force {brute}"
+    );
     // Every reachable point found by the brute force lies inside the reported bounds (by construction) and the
     // bounds are not loose by more than a few mm.
     assert!(hi.z < 270.0 && lo.y > -200.0);
@@ -69,7 +88,11 @@ fn planar_map_error_is_small_away_from_the_boundary() {
                 continue;
             }
             let looked_up = map.lookup(&Point::from(p));
-            assert_eq!(looked_up.reachable, oracle::reachable(p), "reachability must be exact at {p:?}");
+            assert_eq!(
+                looked_up.reachable,
+                oracle::reachable(p),
+                "reachability must be exact at {p:?}"
+            );
             if looked_up.reachable {
                 let q = oracle::ik(p).unwrap_or_default();
                 let sv = oracle::closed_form_singular_values(q);
@@ -86,7 +109,12 @@ fn planar_map_error_is_small_away_from_the_boundary() {
 fn origin_shifts_every_user_position() {
     let frame = UserFrame::new([10.0, -20.0, 30.0]);
     let omni = PhantomDevice::omni();
-    let rw0 = RealWorkspace::analyse(&omni, &UserFrame::default(), ManipulabilityIndex::InverseCondition, 4.0);
+    let rw0 = RealWorkspace::analyse(
+        &omni,
+        &UserFrame::default(),
+        ManipulabilityIndex::InverseCondition,
+        4.0,
+    );
     let rw1 = RealWorkspace::analyse(&omni, &frame, ManipulabilityIndex::InverseCondition, 4.0);
     for k in 0..3 {
         assert!((rw0.bounds_min_mm[k] - rw1.bounds_min_mm[k] - frame.origin_mm()[k]).abs() < 1e-9);

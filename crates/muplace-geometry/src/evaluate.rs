@@ -1,0 +1,334 @@
+//! μ_v of a placed EW (SPEC §3): the hot score and the full report.
+
+use muplace_core::{ManipulabilityField, ManipulabilityIndex};
+use rayon::prelude::*;
+
+use crate::{Placement, Point, SampledWorkspace};
+
+/// How unreachable EW points count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Unreachable {
+    /// μ = 0 outside the real workspace; V_T is the EW's volume (the default).
+    #[default]
+    Zero,
+    /// Left out; V_T is the reachable part of the EW (the paper's "intersection of both solids").
+    Exclude,
+}
+
+impl Unreachable {
+    /// The policy's name in specs.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Zero => "zero",
+            Self::Exclude => "exclude",
+        }
+    }
+}
+
+/// Options of a μ_v evaluation besides the field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EvaluationOptions {
+    /// The policy for unreachable points.
+    pub unreachable: Unreachable,
+    /// `0` for continuous μ, `N` to replace μ by the midpoint of its band [k/N, (k+1)/N) (the paper's coloured
+    /// sub-volumes; inverse-condition only).
+    pub bands: u32,
+}
+
+impl EvaluationOptions {
+    #[inline]
+    fn banded(&self, mu: f64) -> f64 {
+        if self.bands == 0 {
+            mu
+        } else {
+            let n = f64::from(self.bands);
+            ((mu * n).floor().clamp(0.0, n - 1.0) + 0.5) / n
+        }
+    }
+}
+
+/// μ_v and the reachable fraction: what the optimiser needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Score {
+    /// Volumetric average manipulability.
+    pub mu_v: f64,
+    /// Reachable volume / EW volume.
+    pub reachable_fraction: f64,
+}
+
+/// Samples per chunk of the deterministic parallel sums.
+const CHUNK: usize = 4096;
+
+/// Sum `(Σ μ over reachable, reachable count)` over samples `range` of `sampled` placed by `placement`.
+#[inline]
+fn chunk_sum(
+    sampled: &SampledWorkspace,
+    field: &dyn ManipulabilityField,
+    placement: &Placement,
+    options: &EvaluationOptions,
+    range: std::ops::Range<usize>,
+) -> (f64, u64) {
+    let r = placement.rotation.to_rotation_matrix();
+    let m = r.matrix();
+    let t = placement.position;
+    let (mut sum, mut reachable) = (0.0, 0u64);
+    for i in range {
+        let (x, y, z) = (sampled.xs[i], sampled.ys[i], sampled.zs[i]);
+        let p = Point::new(
+            m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + t.x,
+            m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + t.y,
+            m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t.z,
+        );
+        let at = field.at(&p);
+        if at.reachable {
+            sum += options.banded(at.mu);
+            reachable += 1;
+        }
+    }
+    (sum, reachable)
+}
+
+/// μ_v and the reachable fraction of `sampled` at `placement`. Deterministic: chunk sums are added in order.
+///
+/// ```
+/// use muplace_core::{DirectField, ManipulabilityIndex, PhantomDevice, UserFrame};
+/// use muplace_geometry::*;
+/// let cube = Part::new("ew", Shape::cuboid([100.0; 3])?, [0.0; 3], nalgebra::UnitQuaternion::identity(), Mode::Add);
+/// let sampled = SampledWorkspace::new(&EffectiveWorkspace::new(vec![cube])?, 5.0)?;
+/// let field = DirectField::new(PhantomDevice::omni(), UserFrame::default(), ManipulabilityIndex::InverseCondition);
+/// let s = score(&sampled, &field, &Placement::new([0.0, 0.0, 150.0], nalgebra::UnitQuaternion::identity()),
+///               &EvaluationOptions::default());
+/// assert!(s.mu_v > 0.0 && s.mu_v < 1.0 && s.reachable_fraction < 1.0);
+/// # Ok::<(), muplace_geometry::GeometryError>(())
+/// ```
+#[must_use]
+pub fn score(
+    sampled: &SampledWorkspace,
+    field: &dyn ManipulabilityField,
+    placement: &Placement,
+    options: &EvaluationOptions,
+) -> Score {
+    let n = sampled.len();
+    let chunks = n.div_ceil(CHUNK);
+    let partial: Vec<(f64, u64)> = if chunks <= 1 {
+        vec![chunk_sum(sampled, field, placement, options, 0..n)]
+    } else {
+        (0..chunks)
+            .into_par_iter()
+            .map(|c| {
+                chunk_sum(
+                    sampled,
+                    field,
+                    placement,
+                    options,
+                    c * CHUNK..((c + 1) * CHUNK).min(n),
+                )
+            })
+            .collect()
+    };
+    let (sum, reachable) = partial
+        .iter()
+        .fold((0.0, 0u64), |(s, r), (a, b)| (s + a, r + b));
+    let reachable_fraction = if n == 0 {
+        0.0
+    } else {
+        reachable as f64 / n as f64
+    };
+    let denominator = match options.unreachable {
+        Unreachable::Zero => n as u64,
+        Unreachable::Exclude => reachable,
+    };
+    let mu_v = if denominator == 0 {
+        0.0
+    } else {
+        sum / denominator as f64
+    };
+    Score {
+        mu_v,
+        reachable_fraction,
+    }
+}
+
+/// μ_v of one named sub-workspace.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartEvaluation {
+    /// The name.
+    pub name: String,
+    /// μ_v of the sub-workspace.
+    pub mu_v: f64,
+    /// Its reachable fraction.
+    pub reachable_fraction: f64,
+    /// Its volume, mm³.
+    pub volume_mm3: f64,
+}
+
+/// A histogram of volume fractions by μ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Histogram {
+    /// Band edges (11 for 10 bands).
+    pub edges: Vec<f64>,
+    /// Fraction of V_T in each band.
+    pub volume_fraction: Vec<f64>,
+}
+
+/// The full evaluation of a placement (SPEC §6 `evaluate --json`, less the fields the caller knows).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// μ_v.
+    pub mu_v: f64,
+    /// Estimate of μ_v's discretisation error: |μ_v(h) − μ_v(2h)|.
+    pub mu_v_error: f64,
+    /// Reachable volume / EW volume.
+    pub reachable_fraction: f64,
+    /// Volume of the sampled EW, mm³.
+    pub volume_mm3: f64,
+    /// Number of samples.
+    pub samples: usize,
+    /// Lowest μ over V_T.
+    pub mu_min: f64,
+    /// 5th percentile of μ over V_T.
+    pub mu_p05: f64,
+    /// Median μ over V_T.
+    pub mu_p50: f64,
+    /// Each named sub-workspace.
+    pub parts: Vec<PartEvaluation>,
+    /// Volume fractions by μ band.
+    pub histogram: Histogram,
+}
+
+/// Per-sample μ (banded as the options say) and reachability at `placement`, in sample order.
+#[must_use]
+pub fn sample_values(
+    sampled: &SampledWorkspace,
+    field: &dyn ManipulabilityField,
+    placement: &Placement,
+    options: &EvaluationOptions,
+) -> Vec<(f64, bool)> {
+    (0..sampled.len())
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .map(|i| {
+            let at = field.at(&placement.apply(&sampled.relative(i)));
+            (
+                if at.mu.is_finite() {
+                    options.banded(at.mu)
+                } else {
+                    f64::NAN
+                },
+                at.reachable,
+            )
+        })
+        .collect()
+}
+
+fn nearest_rank(values: &mut [f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let rank = ((values.len() - 1) as f64 * q).floor() as usize;
+    *values.select_nth_unstable_by(rank, f64::total_cmp).1
+}
+
+/// The full report of a placement.
+///
+/// # Panics
+/// Never: every index is bounded by the sample count.
+#[must_use]
+pub fn evaluate(
+    sampled: &SampledWorkspace,
+    field: &dyn ManipulabilityField,
+    placement: &Placement,
+    options: &EvaluationOptions,
+) -> Evaluation {
+    let values = sample_values(sampled, field, placement, options);
+    let fine = score(sampled, field, placement, options);
+    let mu_v_error = sampled.coarse().map_or(0.0, |coarse| {
+        (score(coarse, field, placement, options).mu_v - fine.mu_v).abs()
+    });
+    let population = |members: &dyn Fn(usize) -> bool| -> Vec<f64> {
+        values
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| members(*i))
+            .filter_map(
+                |(_, &(mu, reachable))| match (reachable, options.unreachable) {
+                    (true, _) => Some(mu),
+                    (false, Unreachable::Zero) => Some(0.0),
+                    (false, Unreachable::Exclude) => None,
+                },
+            )
+            .collect()
+    };
+    let mut all = population(&|_| true);
+    let top = if field.index() == ManipulabilityIndex::InverseCondition {
+        1.0
+    } else {
+        all.iter()
+            .copied()
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE)
+    };
+    let edges: Vec<f64> = (0..=10).map(|k| top * f64::from(k) / 10.0).collect();
+    let mut volume_fraction = vec![0.0; 10];
+    for mu in &all {
+        let band = ((mu / top) * 10.0).floor().clamp(0.0, 9.0) as usize;
+        volume_fraction[band] += 1.0;
+    }
+    if !all.is_empty() {
+        let total = all.len() as f64;
+        volume_fraction.iter_mut().for_each(|f| *f /= total);
+    }
+    let mu_min = all.iter().copied().fold(f64::INFINITY, f64::min);
+    let mu_p05 = nearest_rank(&mut all, 0.05);
+    let mu_p50 = nearest_rank(&mut all, 0.5);
+    let cell = sampled.cell_volume_mm3();
+    let parts = sampled
+        .names
+        .iter()
+        .enumerate()
+        .filter_map(|(k, name)| {
+            let members: Vec<usize> = (0..sampled.len())
+                .filter(|&i| sampled.in_name(i, k))
+                .collect();
+            if members.is_empty() {
+                return None;
+            }
+            let reachable = members.iter().filter(|&&i| values[i].1).count();
+            let sum: f64 = members
+                .iter()
+                .filter(|&&i| values[i].1)
+                .map(|&i| values[i].0)
+                .sum();
+            let denominator = match options.unreachable {
+                Unreachable::Zero => members.len(),
+                Unreachable::Exclude => reachable,
+            };
+            Some(PartEvaluation {
+                name: name.clone(),
+                mu_v: if denominator == 0 {
+                    0.0
+                } else {
+                    sum / denominator as f64
+                },
+                reachable_fraction: reachable as f64 / members.len() as f64,
+                volume_mm3: members.len() as f64 * cell,
+            })
+        })
+        .collect();
+    Evaluation {
+        mu_v: fine.mu_v,
+        mu_v_error,
+        reachable_fraction: fine.reachable_fraction,
+        volume_mm3: sampled.volume_mm3(),
+        samples: sampled.len(),
+        mu_min: if mu_min.is_finite() { mu_min } else { 0.0 },
+        mu_p05,
+        mu_p50,
+        parts,
+        histogram: Histogram {
+            edges,
+            volume_fraction,
+        },
+    }
+}

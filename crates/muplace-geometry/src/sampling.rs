@@ -1,0 +1,210 @@
+//! Sampling of an EW into grid cells, once per EW.
+
+use rayon::prelude::*;
+
+use crate::{EffectiveWorkspace, GeometryError, Point, Vector};
+
+/// The most samples a sampling may hold (24 bytes each plus 8 for multi-name membership: about 0.5 GB at the cap).
+pub const MAX_SAMPLES: u64 = 16_000_000;
+/// The most grid cells a sampling may scan (the EW's bounding box at the resolution).
+pub const MAX_GRID_CELLS: u64 = 128_000_000;
+
+/// The EW sampled at the centres of the cells of a regular grid, stored relative to the sampled solid's
+/// volume centroid, in structure-of-arrays layout.
+#[derive(Debug, Clone)]
+pub struct SampledWorkspace {
+    resolution: f64,
+    /// Sample coordinates relative to the CG, EW axes, mm.
+    pub(crate) xs: Vec<f64>,
+    pub(crate) ys: Vec<f64>,
+    pub(crate) zs: Vec<f64>,
+    /// Membership masks, one per sample; empty when the EW has a single name.
+    pub(crate) membership: Vec<u64>,
+    /// The names behind the mask bits (only those with samples are reported).
+    pub(crate) names: Vec<String>,
+    centroid: Point,
+    coarse: Option<Box<SampledWorkspace>>,
+}
+
+fn refuse(resolution_mm: f64, what: &'static str, needed: u64, cap: u64) -> GeometryError {
+    let suggested_mm = resolution_mm * (needed as f64 / cap as f64).cbrt() * 1.01;
+    GeometryError::TooManySamples {
+        resolution_mm,
+        what,
+        needed,
+        cap,
+        suggested_mm,
+    }
+}
+
+impl SampledWorkspace {
+    /// Sample `ew` at `resolution_mm`, with a coarser sampling at twice the cell size for the error estimate.
+    ///
+    /// ```
+    /// use muplace_geometry::{EffectiveWorkspace, Mode, Part, SampledWorkspace, Shape};
+    /// let cube = Part::new("ew", Shape::cuboid([100.0; 3])?, [0.0; 3], nalgebra::UnitQuaternion::identity(), Mode::Add);
+    /// let sampled = SampledWorkspace::new(&EffectiveWorkspace::new(vec![cube])?, 2.0)?;
+    /// assert_eq!(sampled.len(), 125_000);
+    /// assert_eq!(sampled.volume_mm3(), 1.0e6);
+    /// # Ok::<(), muplace_geometry::GeometryError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`GeometryError::NotPositive`] for a bad resolution, [`GeometryError::TooManySamples`] past the caps,
+    /// [`GeometryError::Empty`] when no cell centre lies inside.
+    pub fn new(ew: &EffectiveWorkspace, resolution_mm: f64) -> Result<Self, GeometryError> {
+        let mut fine = Self::sample(ew, resolution_mm)?;
+        fine.coarse = Self::sample(ew, 2.0 * resolution_mm).ok().map(Box::new);
+        Ok(fine)
+    }
+
+    /// Sample without the coarse companion.
+    ///
+    /// # Errors
+    /// As [`SampledWorkspace::new`].
+    pub fn sample(ew: &EffectiveWorkspace, resolution_mm: f64) -> Result<Self, GeometryError> {
+        if !(resolution_mm.is_finite() && resolution_mm > 0.0) {
+            return Err(GeometryError::NotPositive {
+                key: "resolution",
+                value: resolution_mm,
+            });
+        }
+        let h = resolution_mm;
+        let (lo, hi) = ew.bounds();
+        let extent = hi - lo;
+        let counts = extent.map(|e| (e / h).ceil().max(1.0));
+        let cells = counts.x * counts.y * counts.z;
+        if cells > MAX_GRID_CELLS as f64 {
+            return Err(refuse(h, "grid cells", cells as u64, MAX_GRID_CELLS));
+        }
+        let expected = ew.added_volume() / (h * h * h);
+        if expected > MAX_SAMPLES as f64 {
+            return Err(refuse(h, "samples", expected as u64, MAX_SAMPLES));
+        }
+        let (nx, ny, nz) = (counts.x as usize, counts.y as usize, counts.z as usize);
+        // Anchor the grid at the bounding box's lower corner: a side of length e then gets round(e / h) layers
+        // of cells (unbiased, exact for multiples of h). A grid centred on the box would get ceil(e / h).
+        let start = lo;
+        let slabs: Vec<Vec<(Point, u64)>> = (0..nz)
+            .into_par_iter()
+            .map(|k| {
+                let mut inside = Vec::new();
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let p =
+                            start + Vector::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * h;
+                        let mask = ew.membership(&p);
+                        if mask != 0 {
+                            inside.push((p, mask));
+                        }
+                    }
+                }
+                inside
+            })
+            .collect();
+        let count: usize = slabs.iter().map(Vec::len).sum();
+        if count == 0 {
+            return Err(GeometryError::Empty { resolution_mm: h });
+        }
+        if count as u64 > MAX_SAMPLES {
+            return Err(refuse(h, "samples", count as u64, MAX_SAMPLES));
+        }
+        // The centroid of the sampled solid, summed slab by slab in order (deterministic).
+        let sum = slabs
+            .iter()
+            .map(|slab| {
+                slab.iter()
+                    .fold(Vector::zeros(), |acc, (p, _)| acc + p.coords)
+            })
+            .fold(Vector::zeros(), |acc, s| acc + s);
+        let centroid = Point::from(sum / count as f64);
+        let multi_name = ew.all_names().len() > 1;
+        let (mut xs, mut ys, mut zs) = (
+            Vec::with_capacity(count),
+            Vec::with_capacity(count),
+            Vec::with_capacity(count),
+        );
+        let mut membership = Vec::with_capacity(if multi_name { count } else { 0 });
+        for (p, mask) in slabs.into_iter().flatten() {
+            xs.push(p.x - centroid.x);
+            ys.push(p.y - centroid.y);
+            zs.push(p.z - centroid.z);
+            if multi_name {
+                membership.push(mask);
+            }
+        }
+        Ok(Self {
+            resolution: h,
+            xs,
+            ys,
+            zs,
+            membership,
+            names: ew.all_names().to_vec(),
+            centroid,
+            coarse: None,
+        })
+    }
+
+    /// The number of samples.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.xs.len()
+    }
+
+    /// Whether there are no samples (never true for a sampling that was built).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.xs.is_empty()
+    }
+
+    /// The cell size, mm.
+    #[must_use]
+    pub fn resolution_mm(&self) -> f64 {
+        self.resolution
+    }
+
+    /// The volume of one cell, mm³.
+    #[must_use]
+    pub fn cell_volume_mm3(&self) -> f64 {
+        self.resolution.powi(3)
+    }
+
+    /// The volume of the sampled solid, mm³.
+    #[must_use]
+    pub fn volume_mm3(&self) -> f64 {
+        self.len() as f64 * self.cell_volume_mm3()
+    }
+
+    /// The volume centroid of the sampled solid, EW frame, mm.
+    #[must_use]
+    pub fn centroid(&self) -> Point {
+        self.centroid
+    }
+
+    /// The coarser companion sampling at twice the cell size, if it has any sample.
+    #[must_use]
+    pub fn coarse(&self) -> Option<&SampledWorkspace> {
+        self.coarse.as_deref()
+    }
+
+    /// The sample at `i` relative to the CG, EW axes, mm.
+    #[inline]
+    #[must_use]
+    pub fn relative(&self, i: usize) -> Vector {
+        Vector::new(self.xs[i], self.ys[i], self.zs[i])
+    }
+
+    /// The samples relative to the CG, EW axes, mm, as `[x, y, z]` rows.
+    #[must_use]
+    pub fn relative_points(&self) -> Vec<[f64; 3]> {
+        (0..self.len())
+            .map(|i| [self.xs[i], self.ys[i], self.zs[i]])
+            .collect()
+    }
+
+    /// Whether sample `i` belongs to the internal name `name`.
+    #[inline]
+    pub(crate) fn in_name(&self, i: usize, name: usize) -> bool {
+        self.membership.is_empty() || self.membership[i] & (1 << name) != 0
+    }
+}
