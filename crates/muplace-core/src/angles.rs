@@ -16,9 +16,7 @@ impl JointAngles {
     /// ```
     #[must_use]
     pub fn from_degrees(degrees: [f64; 3]) -> Self {
-        Self {
-            radians: degrees.map(f64::to_radians),
-        }
+        Self { radians: degrees.map(f64::to_radians) }
     }
 
     /// Joint angles from radians (inside the code only).

@@ -36,10 +36,7 @@ pub fn evaluate_points(
 ) -> Vec<PointManipulability> {
     let one = |p: &Point| {
         let (mu, reachable) = device.manipulability(&frame.to_device(p), index);
-        PointManipulability {
-            mu: mu.unwrap_or(f64::NAN),
-            reachable,
-        }
+        PointManipulability { mu: mu.unwrap_or(f64::NAN), reachable }
     };
     if points.len() < PARALLEL_THRESHOLD {
         points.iter().map(one).collect()

@@ -67,10 +67,7 @@ pub trait Device: Send + Sync + std::fmt::Debug {
     /// exists outside the joint limits.
     fn manipulability(&self, point: &Point, index: ManipulabilityIndex) -> (Option<f64>, bool) {
         match self.inverse(point) {
-            Some(q) => (
-                Some(index.from_singular_values(self.singular_values(&q))),
-                self.within_limits(&q),
-            ),
+            Some(q) => (Some(index.from_singular_values(self.singular_values(&q))), self.within_limits(&q)),
             None => (None, false),
         }
     }
@@ -94,8 +91,7 @@ pub trait Device: Send + Sync + std::fmt::Debug {
                 let mut n = 0;
                 for j in 0..ny {
                     for i in 0..nx {
-                        let p = lo
-                            + Vector::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * spacing;
+                        let p = lo + Vector::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * spacing;
                         n += usize::from(self.reachable(&p));
                     }
                 }

@@ -47,9 +47,7 @@ pub enum CoreError {
         known: String,
     },
     /// An index name that does not exist.
-    #[error(
-        "unknown manipulability index `{name}`; expected one of: inverse-condition, yoshikawa, min-singular-value"
-    )]
+    #[error("unknown manipulability index `{name}`; expected one of: inverse-condition, yoshikawa, min-singular-value")]
     UnknownIndex {
         /// The name asked for.
         name: String,

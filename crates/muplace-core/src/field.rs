@@ -1,8 +1,6 @@
 //! Something that gives μ and reachability at user-frame points.
 
-use crate::{
-    Device, ManipulabilityIndex, ManipulabilityMap, Point, PointManipulability, UserFrame,
-};
+use crate::{Device, ManipulabilityIndex, ManipulabilityMap, Point, PointManipulability, UserFrame};
 
 /// A source of μ and reachability at user-frame points: a device evaluated directly ([`DirectField`]) or a
 /// sampled [`ManipulabilityMap`]. The effective-workspace layer scores placements through this trait.
@@ -34,11 +32,7 @@ impl<D: Device> DirectField<D> {
     /// assert!(field.at(&Point::new(0.0, 0.0, 150.0)).reachable);
     /// ```
     pub fn new(device: D, frame: UserFrame, index: ManipulabilityIndex) -> Self {
-        Self {
-            device,
-            frame,
-            index,
-        }
+        Self { device, frame, index }
     }
 
     /// The user frame.
@@ -50,13 +44,8 @@ impl<D: Device> DirectField<D> {
 impl<D: Device> ManipulabilityField for DirectField<D> {
     #[inline]
     fn at(&self, user: &Point) -> PointManipulability {
-        let (mu, reachable) = self
-            .device
-            .manipulability(&self.frame.to_device(user), self.index);
-        PointManipulability {
-            mu: mu.unwrap_or(f64::NAN),
-            reachable,
-        }
+        let (mu, reachable) = self.device.manipulability(&self.frame.to_device(user), self.index);
+        PointManipulability { mu: mu.unwrap_or(f64::NAN), reachable }
     }
 
     fn index(&self) -> ManipulabilityIndex {

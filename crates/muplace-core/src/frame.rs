@@ -19,9 +19,7 @@ impl UserFrame {
     /// ```
     #[must_use]
     pub fn new(origin_mm: [f64; 3]) -> Self {
-        Self {
-            origin: Vector::from(origin_mm),
-        }
+        Self { origin: Vector::from(origin_mm) }
     }
 
     /// The origin in the kinematic frame, mm.

@@ -21,11 +21,7 @@ pub enum ManipulabilityIndex {
 
 impl ManipulabilityIndex {
     /// Every index, in documentation order.
-    pub const ALL: [Self; 3] = [
-        Self::InverseCondition,
-        Self::Yoshikawa,
-        Self::MinSingularValue,
-    ];
+    pub const ALL: [Self; 3] = [Self::InverseCondition, Self::Yoshikawa, Self::MinSingularValue];
 
     /// The index's name in specs and on the command line.
     #[must_use]

@@ -31,6 +31,7 @@ mod limits;
 mod map;
 mod phantom;
 mod quadrature;
+mod reach;
 mod workspace;
 
 pub use angles::JointAngles;

@@ -7,6 +7,8 @@ use crate::CoreError;
 /// Degrees at the interface, radians inside.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LimitTable {
+    /// The rows as given, degrees (kept so that they print as written).
+    degrees: [Vec<f64>; 3],
     theta2: Vec<f64>,
     theta3_min: Vec<f64>,
     theta3_max: Vec<f64>,
@@ -26,6 +28,7 @@ impl LimitTable {
     fn from_rows_unchecked(theta2: &[f64], theta3_min: &[f64], theta3_max: &[f64]) -> Self {
         let rad = |v: &[f64]| v.iter().map(|d| d.to_radians()).collect();
         Self {
+            degrees: [theta2.to_vec(), theta3_min.to_vec(), theta3_max.to_vec()],
             theta2: rad(theta2),
             theta3_min: rad(theta3_min),
             theta3_max: rad(theta3_max),
@@ -48,33 +51,18 @@ impl LimitTable {
     pub fn new(theta2: &[f64], theta3_min: &[f64], theta3_max: &[f64]) -> Result<Self, CoreError> {
         let bad = |key: &'static str, reason: String| Err(CoreError::BadLimitTable { key, reason });
         if theta2.len() < 2 {
-            return bad(
-                "theta2",
-                format!("needs at least 2 rows, found {}", theta2.len()),
-            );
+            return bad("theta2", format!("needs at least 2 rows, found {}", theta2.len()));
         }
         for (key, column) in [("theta3_min", theta3_min), ("theta3_max", theta3_max)] {
             if column.len() != theta2.len() {
                 return bad(
                     key,
-                    format!(
-                        "has {} rows but `theta2` has {}; give one value per row",
-                        column.len(),
-                        theta2.len()
-                    ),
+                    format!("has {} rows but `theta2` has {}; give one value per row", column.len(), theta2.len()),
                 );
             }
         }
-        for (key, column) in [
-            ("theta2", theta2),
-            ("theta3_min", theta3_min),
-            ("theta3_max", theta3_max),
-        ] {
-            if let Some((row, value)) = column
-                .iter()
-                .enumerate()
-                .find(|(_, v)| !v.is_finite() || v.abs() > 360.0)
-            {
+        for (key, column) in [("theta2", theta2), ("theta3_min", theta3_min), ("theta3_max", theta3_max)] {
+            if let Some((row, value)) = column.iter().enumerate().find(|(_, v)| !v.is_finite() || v.abs() > 360.0) {
                 return bad(
                     key,
                     format!(
@@ -113,19 +101,19 @@ impl LimitTable {
     /// The θ2 knots, degrees.
     #[must_use]
     pub fn theta2_deg(&self) -> Vec<f64> {
-        self.theta2.iter().map(|r| r.to_degrees()).collect()
+        self.degrees[0].clone()
     }
 
     /// The θ3 lower limits at the knots, degrees.
     #[must_use]
     pub fn theta3_min_deg(&self) -> Vec<f64> {
-        self.theta3_min.iter().map(|r| r.to_degrees()).collect()
+        self.degrees[1].clone()
     }
 
     /// The θ3 upper limits at the knots, degrees.
     #[must_use]
     pub fn theta3_max_deg(&self) -> Vec<f64> {
-        self.theta3_max.iter().map(|r| r.to_degrees()).collect()
+        self.degrees[2].clone()
     }
 
     /// The θ2 range `(min, max)` in radians.
@@ -142,11 +130,7 @@ impl LimitTable {
             return None;
         }
         // The table is short (nine rows for the Omni): a linear scan beats a binary search.
-        let segment = self
-            .theta2
-            .windows(2)
-            .position(|w| theta2 <= w[1])
-            .unwrap_or(self.theta2.len() - 2);
+        let segment = self.theta2.windows(2).position(|w| theta2 <= w[1]).unwrap_or(self.theta2.len() - 2);
         let (a, b) = (self.theta2[segment], self.theta2[segment + 1]);
         let t = (theta2 - a) / (b - a);
         let lerp = |v: &[f64]| v[segment] + t * (v[segment + 1] - v[segment]);
@@ -156,30 +140,20 @@ impl LimitTable {
     /// The θ3 range at `theta2_deg`, degrees, or `None` outside the θ2 range.
     #[must_use]
     pub fn theta3_range_deg(&self, theta2_deg: f64) -> Option<(f64, f64)> {
-        self.theta3_range(theta2_deg.to_radians())
-            .map(|(a, b)| (a.to_degrees(), b.to_degrees()))
+        self.theta3_range(theta2_deg.to_radians()).map(|(a, b)| (a.to_degrees(), b.to_degrees()))
     }
 
     /// Whether `(theta2, theta3)` (radians) lies within the table.
     #[inline]
     #[must_use]
     pub(crate) fn contains(&self, theta2: f64, theta3: f64) -> bool {
-        self.theta3_range(theta2)
-            .is_some_and(|(lo, hi)| (lo..=hi).contains(&theta3))
+        self.theta3_range(theta2).is_some_and(|(lo, hi)| (lo..=hi).contains(&theta3))
     }
 
     /// The envelope `(min, max)` of θ3 over the whole table, radians.
     pub(crate) fn theta3_envelope(&self) -> (f64, f64) {
-        let lo = self
-            .theta3_min
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        let hi = self
-            .theta3_max
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max);
+        let lo = self.theta3_min.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = self.theta3_max.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         (lo, hi)
     }
 
@@ -208,12 +182,7 @@ mod tests {
         assert_eq!(table.theta3_range_deg(0.0), Some((-20.0, 65.0)));
         let (lo, hi) = table.theta3_range_deg(35.0).unwrap_or_default();
         assert!((lo - -4.5).abs() < 1e-12 && (hi - 107.5).abs() < 1e-12);
-        assert_eq!(
-            table
-                .theta3_range_deg(105.0)
-                .map(|(a, b)| (a.round(), b.round())),
-            Some((60.0, 110.0))
-        );
+        assert_eq!(table.theta3_range_deg(105.0).map(|(a, b)| (a.round(), b.round())), Some((60.0, 110.0)));
         assert_eq!(table.theta3_range_deg(105.1), None);
         assert_eq!(table.theta3_range_deg(-0.1), None);
     }

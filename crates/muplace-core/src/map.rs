@@ -29,11 +29,7 @@ struct Grid {
 impl Grid {
     fn node(&self, i: usize, j: usize, k: usize) -> [f64; 3] {
         let s = self.spacing;
-        [
-            self.origin[0] + i as f64 * s,
-            self.origin[1] + j as f64 * s,
-            self.origin[2] + k as f64 * s,
-        ]
+        [self.origin[0] + i as f64 * s, self.origin[1] + j as f64 * s, self.origin[2] + k as f64 * s]
     }
 
     fn len(&self) -> usize {
@@ -98,17 +94,10 @@ impl ManipulabilityMap {
         force_volumetric: bool,
     ) -> Result<Self, CoreError> {
         if !(spacing_mm.is_finite() && spacing_mm > 0.0) {
-            return Err(CoreError::NotPositive {
-                key: "spacing",
-                value: spacing_mm,
-            });
+            return Err(CoreError::NotPositive { key: "spacing", value: spacing_mm });
         }
         let (lo, hi) = device.workspace_bounds();
-        let kind = if device.yaw_symmetric() && !force_volumetric {
-            MapKind::Planar
-        } else {
-            MapKind::Volumetric
-        };
+        let kind = if device.yaw_symmetric() && !force_volumetric { MapKind::Planar } else { MapKind::Volumetric };
         let count = |a: f64, b: f64| ((b - a) / spacing_mm).ceil().max(1.0) as u64 + 1;
         let grid = match kind {
             MapKind::Planar => {
@@ -120,24 +109,14 @@ impl ManipulabilityMap {
         let nodes = grid[0] * grid[1] * grid[2];
         if nodes > MAX_MAP_NODES {
             let dims = if kind == MapKind::Planar { 2.0 } else { 3.0 };
-            let suggested_mm =
-                spacing_mm * (nodes as f64 / MAX_MAP_NODES as f64).powf(1.0 / dims) * 1.01;
-            return Err(CoreError::MapTooLarge {
-                spacing_mm,
-                nodes,
-                cap: MAX_MAP_NODES,
-                suggested_mm,
-            });
+            let suggested_mm = spacing_mm * (nodes as f64 / MAX_MAP_NODES as f64).powf(1.0 / dims) * 1.01;
+            return Err(CoreError::MapTooLarge { spacing_mm, nodes, cap: MAX_MAP_NODES, suggested_mm });
         }
         let origin = match kind {
             MapKind::Planar => [0.0, lo.y, 0.0],
             MapKind::Volumetric => [lo.x, lo.y, lo.z],
         };
-        let grid = Grid {
-            origin,
-            spacing: spacing_mm,
-            counts: [grid[0] as usize, grid[1] as usize, grid[2] as usize],
-        };
+        let grid = Grid { origin, spacing: spacing_mm, counts: [grid[0] as usize, grid[1] as usize, grid[2] as usize] };
         let [ni, nj, _] = grid.counts;
         let values = (0..grid.len())
             .into_par_iter()
@@ -152,14 +131,7 @@ impl ManipulabilityMap {
                 device.manipulability(&point, index).0.unwrap_or(f64::NAN)
             })
             .collect();
-        Ok(Self {
-            device,
-            frame,
-            index,
-            kind,
-            grid,
-            values,
-        })
+        Ok(Self { device, frame, index, kind, grid, values })
     }
 
     /// The layout of the map.
@@ -207,25 +179,18 @@ impl ManipulabilityMap {
                 let (i, u) = self.grid.locate(0, p.x.hypot(p.z))?;
                 let (j, v) = self.grid.locate(1, p.y)?;
                 let at = |di: usize, dj: usize| self.values[(j + dj) * ni + i + di];
-                let value = (1.0 - v) * ((1.0 - u) * at(0, 0) + u * at(1, 0))
-                    + v * ((1.0 - u) * at(0, 1) + u * at(1, 1));
+                let value =
+                    (1.0 - v) * ((1.0 - u) * at(0, 0) + u * at(1, 0)) + v * ((1.0 - u) * at(0, 1) + u * at(1, 1));
                 value.is_finite().then_some(value)
             }
             MapKind::Volumetric => {
                 let (i, u) = self.grid.locate(0, p.x)?;
                 let (j, v) = self.grid.locate(1, p.y)?;
                 let (k, w) = self.grid.locate(2, p.z)?;
-                let at = |di: usize, dj: usize, dk: usize| {
-                    self.values[((k + dk) * nj + j + dj) * ni + i + di]
-                };
+                let at = |di: usize, dj: usize, dk: usize| self.values[((k + dk) * nj + j + dj) * ni + i + di];
                 let lerp = |a: f64, b: f64, t: f64| a + t * (b - a);
-                let face = |dk: usize| {
-                    lerp(
-                        lerp(at(0, 0, dk), at(1, 0, dk), u),
-                        lerp(at(0, 1, dk), at(1, 1, dk), u),
-                        v,
-                    )
-                };
+                let face =
+                    |dk: usize| lerp(lerp(at(0, 0, dk), at(1, 0, dk), u), lerp(at(0, 1, dk), at(1, 1, dk), u), v);
                 let value = lerp(face(0), face(1), w);
                 value.is_finite().then_some(value)
             }
@@ -238,10 +203,7 @@ impl ManipulabilityMap {
     pub fn lookup(&self, user: &Point) -> PointManipulability {
         let p = self.frame.to_device(user);
         let reachable = self.device.reachable(&p);
-        let mu = self
-            .interpolate(&p)
-            .or_else(|| self.device.manipulability(&p, self.index).0)
-            .unwrap_or(f64::NAN);
+        let mu = self.interpolate(&p).or_else(|| self.device.manipulability(&p, self.index).0).unwrap_or(f64::NAN);
         PointManipulability { mu, reachable }
     }
 
@@ -254,18 +216,12 @@ impl ManipulabilityMap {
             .into_par_iter()
             .with_min_len(4096)
             .map(|flat| {
-                let [a, b, c] = self
-                    .grid
-                    .node(flat % ni, (flat / ni) % nj, flat / (ni * nj));
+                let [a, b, c] = self.grid.node(flat % ni, (flat / ni) % nj, flat / (ni * nj));
                 let p = match self.kind {
                     MapKind::Planar => Point::new(0.0, b, a),
                     MapKind::Volumetric => Point::new(a, b, c),
                 };
-                (
-                    self.frame.to_user(&p),
-                    self.values[flat],
-                    self.device.reachable(&p),
-                )
+                (self.frame.to_user(&p), self.values[flat], self.device.reachable(&p))
             })
             .collect()
     }
@@ -300,9 +256,7 @@ mod tests {
             true,
         )
         .unwrap_err();
-        let CoreError::MapTooLarge { suggested_mm, .. } = err else {
-            unreachable!("wrong error {err}")
-        };
+        let CoreError::MapTooLarge { suggested_mm, .. } = err else { unreachable!("wrong error {err}") };
         assert!(
             ManipulabilityMap::build(
                 Arc::new(PhantomDevice::omni()),
@@ -322,27 +276,16 @@ mod tests {
         let volumetric = omni_map(4.0, true);
         for k in 0..400 {
             let t = f64::from(k);
-            let p = Point::new(
-                80.0 * (t * 0.37).sin(),
-                60.0 + 80.0 * (t * 0.11).cos(),
-                150.0 + 60.0 * (t * 0.23).sin(),
-            );
+            let p =
+                Point::new(80.0 * (t * 0.37).sin(), 60.0 + 80.0 * (t * 0.11).cos(), 150.0 + 60.0 * (t * 0.23).sin());
             let (exact, reachable) = omni.manipulability(&p, ManipulabilityIndex::InverseCondition);
             let a = planar.lookup(&p);
             let b = volumetric.lookup(&p);
             assert_eq!(a.reachable, reachable);
             assert_eq!(b.reachable, reachable);
             if let Some(exact) = exact {
-                assert!(
-                    (a.mu - exact).abs() < 0.01,
-                    "planar {} vs {exact} at {p}",
-                    a.mu
-                );
-                assert!(
-                    (b.mu - exact).abs() < 0.03,
-                    "volumetric {} vs {exact} at {p}",
-                    b.mu
-                );
+                assert!((a.mu - exact).abs() < 0.01, "planar {} vs {exact} at {p}", a.mu);
+                assert!((b.mu - exact).abs() < 0.03, "volumetric {} vs {exact} at {p}", b.mu);
             }
         }
     }

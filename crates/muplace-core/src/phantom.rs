@@ -37,11 +37,21 @@ impl PhantomParams {
 }
 
 /// A PHANToM-family device with its closed-form singular values and an exact, cheap reachability test.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct PhantomDevice {
     params: PhantomParams,
     theta1: (f64, f64),
+    /// The yaw sector's edge directions `(sin, cos)` of θ1 min and max, for the sector test without atan2.
+    sector: [(f64, f64); 2],
     bounds: (Point, Point),
+    /// Built on first use (a few tens of ms), shared by clones.
+    reach: std::sync::Arc<std::sync::OnceLock<crate::reach::PlanarReachGrid>>,
+}
+
+impl PartialEq for PhantomDevice {
+    fn eq(&self, other: &Self) -> bool {
+        self.params == other.params
+    }
 }
 
 /// The names of the built-in devices.
@@ -74,17 +84,10 @@ impl PhantomDevice {
     /// # Errors
     /// [`CoreError::UnknownDevice`] listing the built-in names.
     pub fn builtin(name: &str) -> Result<Self, CoreError> {
-        builtin_devices()
-            .into_iter()
-            .find(|d| d.name() == name)
-            .ok_or_else(|| CoreError::UnknownDevice {
-                name: name.to_owned(),
-                known: builtin_devices()
-                    .iter()
-                    .map(|d| d.name().to_owned())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })
+        builtin_devices().into_iter().find(|d| d.name() == name).ok_or_else(|| CoreError::UnknownDevice {
+            name: name.to_owned(),
+            known: builtin_devices().iter().map(|d| d.name().to_owned()).collect::<Vec<_>>().join(", "),
+        })
     }
 
     /// A custom device of the family, validated: finite positive link lengths and a proper θ1 range (the limit
@@ -110,32 +113,20 @@ impl PhantomDevice {
         let [lo, hi] = params.theta1_deg;
         for value in [lo, hi] {
             if !value.is_finite() {
-                return Err(CoreError::NotFinite {
-                    key: "theta1",
-                    value,
-                });
+                return Err(CoreError::NotFinite { key: "theta1", value });
             }
         }
         if lo >= hi || hi - lo > 360.0 {
-            return Err(CoreError::BadRange {
-                key: "theta1",
-                min: lo,
-                max: hi,
-            });
+            return Err(CoreError::BadRange { key: "theta1", min: lo, max: hi });
         }
         Ok(Self::build(params))
     }
 
     fn build(params: PhantomParams) -> Self {
-        let theta1 = (
-            params.theta1_deg[0].to_radians(),
-            params.theta1_deg[1].to_radians(),
-        );
-        let mut device = Self {
-            params,
-            theta1,
-            bounds: (Point::origin(), Point::origin()),
-        };
+        let theta1 = (params.theta1_deg[0].to_radians(), params.theta1_deg[1].to_radians());
+        let sector = [theta1.0.sin_cos(), theta1.1.sin_cos()];
+        let mut device =
+            Self { params, theta1, sector, bounds: (Point::origin(), Point::origin()), reach: std::sync::Arc::default() };
         device.bounds = device.compute_bounds();
         device
     }
@@ -173,24 +164,51 @@ impl PhantomDevice {
         self.params.limits.contains(theta2, theta3)
     }
 
-    /// Whether the arm's plane reaches `(h, y)` within the pitch limits (the yaw limit is not checked).
+    /// Whether the arm's plane reaches `(h, y)` within the pitch limits (the yaw limit is not checked), by the
+    /// inverse kinematics and the limit table: the definition of SPEC §1.
+    #[inline]
+    #[must_use]
+    pub fn planar_reachable_exact(&self, h: f64, y: f64) -> bool {
+        self.planar_inverse(h, y).is_some_and(|(t2, t3)| self.planar_within_limits(t2, t3))
+    }
+
+    /// The same answer as [`PhantomDevice::planar_reachable_exact`], from a classified grid: one array read
+    /// away from the region's boundary, the exact test near it.
     #[inline]
     #[must_use]
     pub fn planar_reachable(&self, h: f64, y: f64) -> bool {
-        self.planar_inverse(h, y)
-            .is_some_and(|(t2, t3)| self.planar_within_limits(t2, t3))
+        let grid = self.reach.get_or_init(|| crate::reach::PlanarReachGrid::build(self));
+        grid.classify(h, y).unwrap_or_else(|| self.planar_reachable_exact(h, y))
     }
 
-    /// Whether the direction of `(x, z)` lies in the yaw range: θ1 = atan2(x, z) ∈ [θ1min, θ1max].
+    /// Whether the direction of `(x, z)` lies in the yaw range θ1 = atan2(x, z) ∈ [θ1min, θ1max], with the
+    /// exact atan2 (the definition).
     #[inline]
     #[must_use]
-    pub fn yaw_reachable(&self, x: f64, z: f64) -> bool {
+    pub fn yaw_reachable_exact(&self, x: f64, z: f64) -> bool {
         let theta1 = x.atan2(z);
         let (lo, hi) = self.theta1;
         // A range wider than (−π, π] may wrap: test the angle and its turns.
-        [theta1, theta1 - 2.0 * PI, theta1 + 2.0 * PI]
-            .iter()
-            .any(|t| (lo..=hi).contains(t))
+        [theta1, theta1 - 2.0 * PI, theta1 + 2.0 * PI].iter().any(|t| (lo..=hi).contains(t))
+    }
+
+    /// The same as [`PhantomDevice::yaw_reachable_exact`] with two cross products instead of atan2: for a
+    /// direction at angle θ, H·sin(θ − θmax) = x·cos θmax − z·sin θmax ≤ 0 and H·sin(θ − θmin) ≥ 0 together
+    /// say θ ∈ [θmin, θmax] when the sector spans at most 180°; a wider sector is the complement of a narrow one.
+    #[inline]
+    #[must_use]
+    pub fn yaw_reachable(&self, x: f64, z: f64) -> bool {
+        if x == 0.0 && z == 0.0 {
+            return self.yaw_reachable_exact(x, z);
+        }
+        let [(s_lo, c_lo), (s_hi, c_hi)] = self.sector;
+        let below_max = x * c_hi - z * s_hi;
+        let above_min = x * c_lo - z * s_lo;
+        if self.theta1.1 - self.theta1.0 <= PI {
+            below_max <= 0.0 && above_min >= 0.0
+        } else {
+            !(below_max > 0.0 && above_min < 0.0)
+        }
     }
 
     /// The three singular values `(H, s+, s−)` of the Jacobian in closed form, from the horizontal reach `h` and
@@ -216,18 +234,13 @@ impl PhantomDevice {
     #[inline]
     #[must_use]
     pub fn planar_manipulability(&self, h: f64, y: f64, index: ManipulabilityIndex) -> Option<f64> {
-        self.closed_form_singular_values(h, h * h + y * y)
-            .map(|sv| index.from_singular_values(sv))
+        self.closed_form_singular_values(h, h * h + y * y).map(|sv| index.from_singular_values(sv))
     }
 
     fn compute_bounds(&self) -> (Point, Point) {
         // The planar extent of the reachable region is the image of the joint domain: sample it densely.
-        let (mut h_lo, mut h_hi, mut y_lo, mut y_hi) = (
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        );
+        let (mut h_lo, mut h_hi, mut y_lo, mut y_hi) =
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         let (t2_lo, t2_hi) = self.params.limits.theta2_range();
         let steps = 400;
         for i in 0..=steps {
@@ -248,14 +261,8 @@ impl PhantomDevice {
         let (t1_lo, t1_hi) = self.theta1;
         let mut x = (f64::INFINITY, f64::NEG_INFINITY);
         let mut z = (f64::INFINITY, f64::NEG_INFINITY);
-        let mut yaw_samples: Vec<f64> = (0..=360)
-            .map(|k| t1_lo + (t1_hi - t1_lo) * f64::from(k) / 360.0)
-            .collect();
-        yaw_samples.extend(
-            (-4..=4)
-                .map(|k| f64::from(k) * PI / 2.0)
-                .filter(|t| (t1_lo..=t1_hi).contains(t)),
-        );
+        let mut yaw_samples: Vec<f64> = (0..=360).map(|k| t1_lo + (t1_hi - t1_lo) * f64::from(k) / 360.0).collect();
+        yaw_samples.extend((-4..=4).map(|k| f64::from(k) * PI / 2.0).filter(|t| (t1_lo..=t1_hi).contains(t)));
         for t1 in yaw_samples {
             let (s, c) = t1.sin_cos();
             for h in [h_lo, h_hi] {
@@ -264,10 +271,7 @@ impl PhantomDevice {
             }
         }
         // Pad by a millimetre so that grids built on the box enclose the sampled extremes.
-        (
-            Point::new(x.0 - 1.0, y_lo - 1.0, z.0 - 1.0),
-            Point::new(x.1 + 1.0, y_hi + 1.0, z.1 + 1.0),
-        )
+        (Point::new(x.0 - 1.0, y_lo - 1.0, z.0 - 1.0), Point::new(x.1 + 1.0, y_hi + 1.0, z.1 + 1.0))
     }
 
     /// Forward kinematics in the arm's plane: `(r, y)` for `(θ2, θ3)` in radians.
@@ -288,15 +292,8 @@ impl Device for PhantomDevice {
     fn joint_ranges(&self) -> [JointRange; 3] {
         let (t2_lo, t2_hi) = self.params.limits.theta2_range();
         let (t3_lo, t3_hi) = self.params.limits.theta3_envelope();
-        let deg = |lo: f64, hi: f64| JointRange {
-            min_deg: lo.to_degrees(),
-            max_deg: hi.to_degrees(),
-        };
-        [
-            deg(self.theta1.0, self.theta1.1),
-            deg(t2_lo, t2_hi),
-            deg(t3_lo, t3_hi),
-        ]
+        let deg = |lo: f64, hi: f64| JointRange { min_deg: lo.to_degrees(), max_deg: hi.to_degrees() };
+        [deg(self.theta1.0, self.theta1.1), deg(t2_lo, t2_hi), deg(t3_lo, t3_hi)]
     }
 
     fn forward(&self, joints: &JointAngles) -> Point {
@@ -309,8 +306,7 @@ impl Device for PhantomDevice {
     fn inverse(&self, point: &Point) -> Option<JointAngles> {
         let theta1 = point.x.atan2(point.z);
         let h = point.x.hypot(point.z);
-        self.planar_inverse(h, point.y)
-            .map(|(t2, t3)| JointAngles::from_radians([theta1, t2, t3]))
+        self.planar_inverse(h, point.y).map(|(t2, t3)| JointAngles::from_radians([theta1, t2, t3]))
     }
 
     fn jacobian(&self, joints: &JointAngles) -> Matrix3<f64> {
@@ -320,17 +316,7 @@ impl Device for PhantomDevice {
         let (s2, c2) = t2.sin_cos();
         let (s3, c3) = t3.sin_cos();
         let r = l1 * c2 + l2 * s3;
-        Matrix3::new(
-            r * c1,
-            -l1 * s2 * s1,
-            l2 * c3 * s1,
-            0.0,
-            l1 * c2,
-            l2 * s3,
-            -r * s1,
-            -l1 * s2 * c1,
-            l2 * c3 * c1,
-        )
+        Matrix3::new(r * c1, -l1 * s2 * s1, l2 * c3 * s1, 0.0, l1 * c2, l2 * s3, -r * s1, -l1 * s2 * c1, l2 * c3 * c1)
     }
 
     fn within_limits(&self, joints: &JointAngles) -> bool {
@@ -339,20 +325,17 @@ impl Device for PhantomDevice {
     }
 
     fn reachable(&self, point: &Point) -> bool {
-        self.yaw_reachable(point.x, point.z)
-            && self.planar_reachable(point.x.hypot(point.z), point.y)
+        self.yaw_reachable(point.x, point.z) && self.planar_reachable((point.x * point.x + point.z * point.z).sqrt(), point.y)
     }
 
     fn singular_values(&self, joints: &JointAngles) -> [f64; 3] {
         let p = self.forward(joints);
         let h = p.x.hypot(p.z);
-        let mut values = self
-            .closed_form_singular_values(h, p.coords.norm_squared())
-            .unwrap_or_else(|| {
-                // Numerically on the edge of reach (|sin(θ3 − θ2)| rounding past 1): fall back to the SVD.
-                let svd = self.jacobian(joints).svd(false, false);
-                svd.singular_values.into()
-            });
+        let mut values = self.closed_form_singular_values(h, p.coords.norm_squared()).unwrap_or_else(|| {
+            // Numerically on the edge of reach (|sin(θ3 − θ2)| rounding past 1): fall back to the SVD.
+            let svd = self.jacobian(joints).svd(false, false);
+            svd.singular_values.into()
+        });
         values.sort_by(|a, b| b.total_cmp(a));
         values
     }
@@ -362,11 +345,11 @@ impl Device for PhantomDevice {
     }
 
     fn manipulability(&self, point: &Point, index: ManipulabilityIndex) -> (Option<f64>, bool) {
-        let h = point.x.hypot(point.z);
-        let value = self
-            .closed_form_singular_values(h, point.coords.norm_squared())
-            .map(|sv| index.from_singular_values(sv));
-        (value, value.is_some() && self.reachable(point))
+        let h_sq = point.x * point.x + point.z * point.z;
+        let h = h_sq.sqrt();
+        let value = self.closed_form_singular_values(h, h_sq + point.y * point.y).map(|sv| index.from_singular_values(sv));
+        let reachable = value.is_some() && self.yaw_reachable(point.x, point.z) && self.planar_reachable(h, point.y);
+        (value, reachable)
     }
 
     fn workspace_bounds(&self) -> (Point, Point) {

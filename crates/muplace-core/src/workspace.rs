@@ -35,17 +35,8 @@ impl RealWorkspace {
     /// assert!(rw.mu_max > 0.96 && rw.mu_max <= 129.0 / 133.0 + 1e-12);
     /// ```
     #[must_use]
-    pub fn analyse(
-        device: &dyn Device,
-        frame: &UserFrame,
-        index: ManipulabilityIndex,
-        spacing_mm: f64,
-    ) -> Self {
-        let spacing = if spacing_mm.is_finite() && spacing_mm > 0.0 {
-            spacing_mm
-        } else {
-            1.0
-        };
+    pub fn analyse(device: &dyn Device, frame: &UserFrame, index: ManipulabilityIndex, spacing_mm: f64) -> Self {
+        let spacing = if spacing_mm.is_finite() && spacing_mm > 0.0 { spacing_mm } else { 1.0 };
         let (lo, hi) = device.workspace_bounds();
         let samples: Vec<(Point, f64)> = if device.yaw_symmetric() {
             let [yaw, _, _] = device.joint_ranges();
@@ -58,10 +49,7 @@ impl RealWorkspace {
                 .flat_map(|j| (0..nh).map(move |i| (i, j)))
                 .map(|(i, j)| {
                     let h = (i as f64 + 0.5) * spacing;
-                    (
-                        Point::new(h * s, lo.y + (j as f64 + 0.5) * spacing, h * c),
-                        h,
-                    )
+                    (Point::new(h * s, lo.y + (j as f64 + 0.5) * spacing, h * c), h)
                 })
                 .collect()
         } else {
@@ -70,11 +58,7 @@ impl RealWorkspace {
             (0..nx * ny * nz)
                 .map(|f| {
                     let (i, j, k) = (f % nx, (f / nx) % ny, f / (nx * ny));
-                    (
-                        lo + nalgebra::Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5)
-                            * spacing,
-                        1.0,
-                    )
+                    (lo + nalgebra::Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * spacing, 1.0)
                 })
                 .collect()
         };

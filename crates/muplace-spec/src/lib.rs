@@ -1,3 +1,29 @@
-//! # muplace-geometry: effective workspaces and μ_v
+//! # muplace-spec: spec files and result objects
 //!
-//! (Being built.)
+//! The library that the CLI, the service and the Python binding share, so that each of them only converts:
+//!
+//! - [`Spec`] reads a TOML spec (SPEC §4) with serde, unknown keys refused, and validates every value. Values are
+//!   read as `toml::Spanned`, so every fault — of the TOML itself or of a value — becomes a [`SpecError`] with the
+//!   file, line, column and dotted key, and says what would be right. The CLI renders these with miette; Python
+//!   raises them as `muplace.SpecError` with the same text.
+//! - [`Spec::evaluate`] and [`Spec::optimise`] run the spec through muplace-geometry and muplace-optim and return
+//!   the result objects of SPEC §6 ([`EvaluationReport`], [`OptimisationReport`]), which serialise to exactly the
+//!   keys of `--json`.
+//! - Nothing here prints, reads the terminal or installs signal handlers: progress comes out through a callback,
+//!   cancellation goes in through an `AtomicBool`.
+
+mod error;
+mod raw;
+mod report;
+mod run;
+mod spec;
+
+pub use error::{Location, SpecError};
+pub use report::{
+    EvaluationReport, HistogramReport, OptimisationReport, OptimiserReport, PartReport, PlacementReport, SensitivityReport,
+};
+pub use run::{
+    COARSE_SAMPLES, DEFAULT_BUDGET, DEFAULT_POLISH_BUDGET, EvaluateOverrides, OptimiseOverrides, Optimised, SpecField,
+};
+pub use spec::{DOF_NAMES, EvaluateSettings, MAX_BANDS, MAX_BUDGET, OptimiseSettings, Spec};
+pub use muplace_optim::GenerationRecord;

@@ -7,19 +7,14 @@ use muplace_testkit as oracle;
 
 /// In-limit joints (degrees) at least `margin` degrees inside every limit.
 fn joints_inside(margin: f64) -> impl Strategy<Value = [f64; 3]> {
-    (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0).prop_filter_map(
-        "inside the limits",
-        move |(a, b, c)| {
-            let t1 = oracle::THETA1.0
-                + margin
-                + a * (oracle::THETA1.1 - oracle::THETA1.0 - 2.0 * margin);
-            let t2 = margin + b * (105.0 - 2.0 * margin);
-            let (lo, hi) = oracle::theta3_range(t2)?;
-            // Keep the θ3 margin also against the neighbouring θ2 values, since the limits slope.
-            let (lo, hi) = (lo + 2.0 * margin, hi - 2.0 * margin);
-            (lo < hi).then(|| [t1, t2, lo + c * (hi - lo)])
-        },
-    )
+    (0.0f64..1.0, 0.0f64..1.0, 0.0f64..1.0).prop_filter_map("inside the limits", move |(a, b, c)| {
+        let t1 = oracle::THETA1.0 + margin + a * (oracle::THETA1.1 - oracle::THETA1.0 - 2.0 * margin);
+        let t2 = margin + b * (105.0 - 2.0 * margin);
+        let (lo, hi) = oracle::theta3_range(t2)?;
+        // Keep the θ3 margin also against the neighbouring θ2 values, since the limits slope.
+        let (lo, hi) = (lo + 2.0 * margin, hi - 2.0 * margin);
+        (lo < hi).then(|| [t1, t2, lo + c * (hi - lo)])
+    })
 }
 
 fn all_joints() -> impl Strategy<Value = [f64; 3]> {

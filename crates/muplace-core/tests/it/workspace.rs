@@ -2,9 +2,7 @@
 
 use std::sync::Arc;
 
-use muplace_core::{
-    Device, ManipulabilityIndex, ManipulabilityMap, PhantomDevice, Point, RealWorkspace, UserFrame,
-};
+use muplace_core::{Device, ManipulabilityIndex, ManipulabilityMap, PhantomDevice, Point, RealWorkspace, UserFrame};
 
 use muplace_testkit as oracle;
 
@@ -19,20 +17,9 @@ fn the_highest_inverse_condition_is_l1_over_l2() {
         0.5,
     );
     let bound = oracle::L1 / oracle::L2;
-    assert!(
-        rw.mu_max <= bound + 1e-12,
-        "{} exceeds the bound {bound}",
-        rw.mu_max
-    );
-    assert!(
-        rw.mu_max > bound - 2e-4,
-        "{} is far below {bound}",
-        rw.mu_max
-    );
-    assert!(
-        oracle::reachable(rw.mu_max_at_mm),
-        "the maximum is reported at an unreachable point"
-    );
+    assert!(rw.mu_max <= bound + 1e-12, "{} exceeds the bound {bound}", rw.mu_max);
+    assert!(rw.mu_max > bound - 2e-4, "{} is far below {bound}", rw.mu_max);
+    assert!(oracle::reachable(rw.mu_max_at_mm), "the maximum is reported at an unreachable point");
 }
 
 #[test]
@@ -57,10 +44,7 @@ fn workspace_volume_matches_a_brute_force_count() {
     }
     let brute = count as f64 * h * h * h;
     let volume = omni.workspace_volume();
-    assert!(
-        (volume - brute).abs() / brute < 2e-3,
-        "quadrature {volume} vs brute force {brute}"
-    );
+    assert!((volume - brute).abs() / brute < 2e-3, "quadrature {volume} vs brute force {brute}");
     // Every reachable point found by the brute force lies inside the reported bounds (by construction) and the
     // bounds are not loose by more than a few mm.
     assert!(hi.z < 270.0 && lo.y > -200.0);
@@ -88,11 +72,7 @@ fn planar_map_error_is_small_away_from_the_boundary() {
                 continue;
             }
             let looked_up = map.lookup(&Point::from(p));
-            assert_eq!(
-                looked_up.reachable,
-                oracle::reachable(p),
-                "reachability must be exact at {p:?}"
-            );
+            assert_eq!(looked_up.reachable, oracle::reachable(p), "reachability must be exact at {p:?}");
             if looked_up.reachable {
                 let q = oracle::ik(p).unwrap_or_default();
                 let sv = oracle::closed_form_singular_values(q);
@@ -109,12 +89,7 @@ fn planar_map_error_is_small_away_from_the_boundary() {
 fn origin_shifts_every_user_position() {
     let frame = UserFrame::new([10.0, -20.0, 30.0]);
     let omni = PhantomDevice::omni();
-    let rw0 = RealWorkspace::analyse(
-        &omni,
-        &UserFrame::default(),
-        ManipulabilityIndex::InverseCondition,
-        4.0,
-    );
+    let rw0 = RealWorkspace::analyse(&omni, &UserFrame::default(), ManipulabilityIndex::InverseCondition, 4.0);
     let rw1 = RealWorkspace::analyse(&omni, &frame, ManipulabilityIndex::InverseCondition, 4.0);
     for k in 0..3 {
         assert!((rw0.bounds_min_mm[k] - rw1.bounds_min_mm[k] - frame.origin_mm()[k]).abs() < 1e-9);

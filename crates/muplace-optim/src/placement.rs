@@ -1,0 +1,407 @@
+//! The 6-DoF placement search: CMA-ES with restarts on a coarse sampling, then a local polish at the spec's
+//! resolution.
+//!
+//! ## Parametrisation
+//! A candidate is `[x, y, z, δx, δy, δz]`: the CG position (user frame, mm) and a rotation vector δ (radians
+//! inside, the axis times the angle) of an extra turn about the device axes through the CG, applied on top of
+//! the start rotation: `R = exp(δ)·R₀`. A rotation vector has no gimbal lock; each component lies in [−π, π],
+//! which covers every rotation. A locked degree of freedom is left out of the search vector and keeps its start
+//! value (0 for a rotation component: no extra turn about that axis).
+//!
+//! ## Objective
+//! `μ_v − [v > 0]·(STEP + SLOPE·v)` with the violation `v = max(0, min_reachable − reachable_fraction) +
+//! max(0, tilt − max_tilt)/π`: a placement that misses the constraint by even one sample ranks below every
+//! feasible one within `STEP` of its μ_v (a near-hard constraint), and the slope pulls far-off candidates back. Feasibility is judged at the spec's resolution at the end; when no feasible placement is found, the
+//! placement with the highest reachable fraction seen is returned with `feasible = false`.
+//!
+//! ## Determinism
+//! The population of each generation is scored in parallel, each score itself deterministic (ordered chunk
+//! sums), and CMA-ES's randomness comes from its seed: the same problem and seed give the same result bit for bit
+//! whatever the thread count, unless a deadline or cancellation stops the search.
+
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use muplace_core::ManipulabilityField;
+use muplace_geometry::{EvaluationOptions, Placement, SampledWorkspace, Score, score};
+use nalgebra::{UnitQuaternion, Vector3};
+use rayon::prelude::*;
+
+use crate::{CmaesSettings, OptimError, RestartStrategy, maximise_with};
+
+/// One of the six degrees of freedom of a placement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dof {
+    /// CG position along X.
+    X,
+    /// CG position along Y.
+    Y,
+    /// CG position along Z.
+    Z,
+    /// Turn about the device X axis through the CG.
+    Rx,
+    /// Turn about the device Y axis through the CG.
+    Ry,
+    /// Turn about the device Z axis through the CG.
+    Rz,
+}
+
+impl Dof {
+    /// All six, in SPEC order.
+    pub const ALL: [Self; 6] = [Self::X, Self::Y, Self::Z, Self::Rx, Self::Ry, Self::Rz];
+}
+
+/// What to search.
+#[derive(Clone)]
+pub struct PlacementProblem<'a> {
+    /// The EW at the spec's resolution (final polish and reported value).
+    pub fine: &'a SampledWorkspace,
+    /// The EW sampled coarsely for exploration.
+    pub coarse: &'a SampledWorkspace,
+    /// μ and reachability.
+    pub field: &'a dyn ManipulabilityField,
+    /// Unreachable policy and bands.
+    pub options: EvaluationOptions,
+    /// Start placement: locked degrees of freedom keep its values.
+    pub start: Placement,
+    /// Which degrees of freedom are free, in [`Dof::ALL`] order.
+    pub free: [bool; 6],
+    /// CG bounds per axis, user frame, mm.
+    pub bounds: [[f64; 2]; 3],
+    /// Largest tilt of the EW's Y axis from the device's Y axis, degrees.
+    pub max_tilt_deg: Option<f64>,
+    /// Required reachable fraction.
+    pub min_reachable: f64,
+    /// Seed of the search.
+    pub seed: u64,
+    /// Evaluations of the global search.
+    pub budget: usize,
+    /// Evaluations of the local polish at the fine resolution.
+    pub polish_budget: usize,
+    /// Wall-clock limit of the whole search.
+    pub time_limit: Option<Duration>,
+    /// Set to stop the search; the best so far is returned with `converged = false`.
+    pub cancel: Arc<AtomicBool>,
+}
+
+/// The best placement after one generation, for progress display and for replaying the search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GenerationRecord {
+    /// Evaluations so far (coarse and fine).
+    pub evaluations: usize,
+    /// Best penalised objective so far.
+    pub best_objective: f64,
+    /// The best placement so far.
+    pub placement: Placement,
+    /// Whether this generation belongs to the fine polish.
+    pub polish: bool,
+}
+
+/// The outcome of a search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlacementResult {
+    /// The best placement.
+    pub placement: Placement,
+    /// Its score at the fine resolution.
+    pub score: Score,
+    /// Whether it meets `min_reachable` (and the tilt limit).
+    pub feasible: bool,
+    /// Evaluations used, coarse and fine.
+    pub evaluations: usize,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Restarts of the global search.
+    pub restarts: usize,
+    /// False when stopped by the budget's end with a run unfinished, a deadline or cancellation.
+    pub converged: bool,
+    /// The best-so-far placement after every generation.
+    pub history: Vec<GenerationRecord>,
+}
+
+/// μ_v after a small move of the optimum, for the robustness report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensitivity {
+    /// `x`, `y`, `z`, `rx`, `ry` or `rz`.
+    pub axis: &'static str,
+    /// The signed step (mm or degrees).
+    pub step: f64,
+    /// `mm` or `deg`.
+    pub unit: &'static str,
+    /// μ_v after the step.
+    pub mu_v: f64,
+    /// μ_v(optimum) − μ_v(after the step).
+    pub drop: f64,
+}
+
+struct Decoder {
+    free: [bool; 6],
+    start: [f64; 6],
+    start_rotation: UnitQuaternion<f64>,
+}
+
+impl Decoder {
+    fn decode(&self, x: &[f64]) -> Placement {
+        let mut full = self.start;
+        let mut k = 0;
+        for (i, free) in self.free.iter().enumerate() {
+            if *free {
+                full[i] = x[k];
+                k += 1;
+            }
+        }
+        let turn = UnitQuaternion::from_scaled_axis(Vector3::new(full[3], full[4], full[5]));
+        Placement::new([full[0], full[1], full[2]], turn * self.start_rotation)
+    }
+
+    fn encode(&self, full: [f64; 6]) -> Vec<f64> {
+        full.iter().zip(self.free).filter(|(_, f)| *f).map(|(v, _)| *v).collect()
+    }
+}
+
+fn tilt(placement: &Placement) -> f64 {
+    let up = placement.rotation * Vector3::y();
+    up.y.clamp(-1.0, 1.0).acos()
+}
+
+/// The objective's drop for any violation of the constraints.
+const PENALTY_STEP: f64 = 0.05;
+/// The objective's drop per unit of violation.
+const PENALTY_SLOPE: f64 = 2.0;
+
+struct Judge<'a> {
+    problem: &'a PlacementProblem<'a>,
+}
+
+impl Judge<'_> {
+    fn violation(&self, s: &Score, placement: &Placement) -> f64 {
+        let reach = (self.problem.min_reachable - s.reachable_fraction).max(0.0);
+        let tilt = self.problem.max_tilt_deg.map_or(0.0, |m| (tilt(placement) - m.to_radians()).max(0.0) / std::f64::consts::PI);
+        reach + tilt
+    }
+
+    fn objective(&self, samples: &SampledWorkspace, placement: &Placement) -> (f64, Score) {
+        let s = score(samples, self.problem.field, placement, &self.problem.options);
+        let v = self.violation(&s, placement);
+        let penalty = if v > 0.0 { PENALTY_STEP + PENALTY_SLOPE * v } else { 0.0 };
+        (s.mu_v - penalty, s)
+    }
+}
+
+/// The most-reachable candidate seen, for the infeasible case.
+#[derive(Clone, Copy)]
+struct MostReachable {
+    fraction: f64,
+    objective: f64,
+    placement: Option<Placement>,
+}
+
+impl MostReachable {
+    fn offer(&mut self, s: &Score, objective: f64, placement: &Placement) {
+        if s.reachable_fraction > self.fraction || (s.reachable_fraction == self.fraction && objective > self.objective) {
+            *self = Self { fraction: s.reachable_fraction, objective, placement: Some(*placement) };
+        }
+    }
+}
+
+/// Search the placements of `problem` for the highest μ_v. `observer` sees every generation's best so far and
+/// may stop the search.
+///
+/// # Errors
+/// [`OptimError`] when the problem is malformed (bounds reversed, nothing free, a budget smaller than one
+/// generation).
+pub fn optimise_placement(
+    problem: &PlacementProblem<'_>,
+    mut observer: impl FnMut(&GenerationRecord) -> ControlFlow<()>,
+) -> Result<PlacementResult, OptimError> {
+    let started = Instant::now();
+    let deadline = problem.time_limit.map(|t| started + t);
+    let decoder = Decoder {
+        free: problem.free,
+        start: [problem.start.position.x, problem.start.position.y, problem.start.position.z, 0.0, 0.0, 0.0],
+        start_rotation: problem.start.rotation,
+    };
+    let pi = std::f64::consts::PI;
+    let mut lower = [problem.bounds[0][0], problem.bounds[1][0], problem.bounds[2][0], -pi, -pi, -pi];
+    let mut upper = [problem.bounds[0][1], problem.bounds[1][1], problem.bounds[2][1], pi, pi, pi];
+    for k in 0..3 {
+        // A degenerate bound pins the coordinate.
+        if upper[k] - lower[k] < 1e-9 {
+            upper[k] = lower[k] + 1e-9;
+        }
+    }
+    let mut start = decoder.start;
+    for k in 0..3 {
+        start[k] = start[k].clamp(lower[k], upper[k]);
+        lower[k] = lower[k].min(start[k]);
+        upper[k] = upper[k].max(start[k]);
+    }
+    let judge = Judge { problem };
+    let mut history: Vec<GenerationRecord> = Vec::new();
+    let mut most_reachable = MostReachable { fraction: -1.0, objective: f64::NEG_INFINITY, placement: None };
+    let mut evaluations_done = 0usize;
+
+    // Global stage on the coarse sampling.
+    let global = CmaesSettings {
+        mean: decoder.encode(start),
+        sigma: 0.3,
+        scale: decoder.encode([upper[0] - lower[0], upper[1] - lower[1], upper[2] - lower[2], 2.0 * pi, 2.0 * pi, 2.0 * pi]),
+        lower: decoder.encode(lower),
+        upper: decoder.encode(upper),
+        restarts: RestartStrategy::Ipop,
+        max_restarts: 4,
+        max_evaluations: problem.budget,
+        deadline,
+        cancel: problem.cancel.clone(),
+        seed: problem.seed,
+        tol_fun: 1e-7,
+        ..CmaesSettings::default()
+    };
+    let mut stopped_by_observer = false;
+    let global_result = maximise_with(
+        &global,
+        |points: &[Vec<f64>]| {
+            let scored: Vec<(f64, Score, Placement)> = points
+                .par_iter()
+                .map(|x| {
+                    let placement = decoder.decode(x);
+                    let (objective, s) = judge.objective(problem.coarse, &placement);
+                    (objective, s, placement)
+                })
+                .collect();
+            for (objective, s, placement) in &scored {
+                most_reachable.offer(s, *objective, placement);
+            }
+            scored.into_iter().map(|(o, _, _)| o).collect()
+        },
+        |progress| {
+            let record = GenerationRecord {
+                evaluations: progress.evaluations,
+                best_objective: progress.best_value,
+                placement: decoder.decode(progress.best_x),
+                polish: false,
+            };
+            history.push(record);
+            let flow = observer(&record);
+            stopped_by_observer |= flow.is_break();
+            flow
+        },
+    )?;
+    evaluations_done += global_result.evaluations;
+
+    // Local polish at the fine resolution, from the global best, with a small step.
+    let mut best = decoder.decode(&global_result.best_x);
+    let best_objective = judge.objective(problem.fine, &best).0;
+    evaluations_done += 1;
+    let out_of_time = deadline.is_some_and(|d| Instant::now() >= d);
+    let cancelled = problem.cancel.load(std::sync::atomic::Ordering::Relaxed) || stopped_by_observer;
+    let mut polish_converged = true;
+    if problem.polish_budget > 0 && !out_of_time && !cancelled {
+        let dims = global.mean.len();
+        let population = CmaesSettings::default_population(dims);
+        let local_scale: Vec<f64> = decoder.encode([
+            problem.fine.resolution_mm(),
+            problem.fine.resolution_mm(),
+            problem.fine.resolution_mm(),
+            2f64.to_radians(),
+            2f64.to_radians(),
+            2f64.to_radians(),
+        ]);
+        let polish = CmaesSettings {
+            mean: global_result.best_x.clone(),
+            sigma: 1.0,
+            scale: local_scale,
+            lower: global.lower.clone(),
+            upper: global.upper.clone(),
+            restarts: RestartStrategy::None,
+            max_evaluations: problem.polish_budget.max(population),
+            deadline,
+            cancel: problem.cancel.clone(),
+            seed: problem.seed.wrapping_add(1),
+            tol_fun: 1e-9,
+            ..CmaesSettings::default()
+        };
+        let offset = evaluations_done;
+        let local = maximise_with(
+            &polish,
+            |points: &[Vec<f64>]| points.par_iter().map(|x| judge.objective(problem.fine, &decoder.decode(x)).0).collect(),
+            |progress| {
+                let record = GenerationRecord {
+                    evaluations: offset + progress.evaluations,
+                    best_objective: progress.best_value.max(best_objective),
+                    placement: if progress.best_value > best_objective { decoder.decode(progress.best_x) } else { best },
+                    polish: true,
+                };
+                history.push(record);
+                observer(&record)
+            },
+        )?;
+        evaluations_done += local.evaluations;
+        polish_converged = local.converged || matches!(local.termination, crate::Termination::Stagnated);
+        if local.best_value > best_objective {
+            best = decoder.decode(&local.best_x);
+        }
+    }
+    let mut final_score = score(problem.fine, problem.field, &best, &problem.options);
+    let mut feasible = judge.violation(&final_score, &best) <= 0.0;
+    if !feasible {
+        if let Some(candidate) = most_reachable.placement {
+            let s = score(problem.fine, problem.field, &candidate, &problem.options);
+            if s.reachable_fraction > final_score.reachable_fraction {
+                best = candidate;
+                final_score = s;
+                feasible = judge.violation(&final_score, &best) <= 0.0;
+            }
+        }
+    }
+    let interrupted = problem.cancel.load(std::sync::atomic::Ordering::Relaxed)
+        || stopped_by_observer
+        || deadline.is_some_and(|d| Instant::now() >= d);
+    let global_converged = !matches!(
+        global_result.termination,
+        crate::Termination::Cancelled | crate::Termination::Deadline | crate::Termination::StoppedByObserver
+    );
+    Ok(PlacementResult {
+        placement: best,
+        score: final_score,
+        feasible,
+        evaluations: evaluations_done,
+        seconds: started.elapsed().as_secs_f64(),
+        restarts: global_result.restarts,
+        converged: global_converged && polish_converged && !interrupted,
+        history,
+    })
+}
+
+/// μ_v at ±`step_mm` along each device axis and ±`step_deg` about each device axis through the CG.
+#[must_use]
+pub fn sensitivity(
+    sampled: &SampledWorkspace,
+    field: &dyn ManipulabilityField,
+    options: &EvaluationOptions,
+    at: &Placement,
+    step_mm: f64,
+    step_deg: f64,
+) -> Vec<Sensitivity> {
+    let base = score(sampled, field, at, options).mu_v;
+    let names = ["x", "y", "z", "rx", "ry", "rz"];
+    let mut out = Vec::with_capacity(12);
+    for (k, name) in names.iter().enumerate() {
+        for sign in [-1.0, 1.0] {
+            let mut moved = *at;
+            let (step, unit) = if k < 3 {
+                moved.position[k] += sign * step_mm;
+                (sign * step_mm, "mm")
+            } else {
+                let mut axis = Vector3::zeros();
+                axis[k - 3] = 1.0;
+                moved.rotation = UnitQuaternion::from_scaled_axis(axis * (sign * step_deg).to_radians()) * at.rotation;
+                (sign * step_deg, "deg")
+            };
+            let mu_v = score(sampled, field, &moved, options).mu_v;
+            out.push(Sensitivity { axis: name, step, unit, mu_v, drop: base - mu_v });
+        }
+    }
+    out
+}

@@ -1,0 +1,111 @@
+//! The error type of muplace-spec: every fault located in its file.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+/// Where a fault sits in a spec file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    /// The file's name as the user gave it (or `<string>` for text).
+    pub file: String,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column (characters).
+    pub column: usize,
+    /// Byte range in the source.
+    pub span: Range<usize>,
+}
+
+impl Location {
+    /// The location of byte range `span` in `source`.
+    #[must_use]
+    pub fn new(file: &str, source: &str, span: Range<usize>) -> Self {
+        let start = span.start.min(source.len());
+        let before = source.get(..start).unwrap_or("");
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        Self { file: file.to_owned(), line, column, span }
+    }
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}:{}", self.file, self.line, self.column)
+    }
+}
+
+/// Everything that can be wrong with a spec, or go wrong while running it.
+#[derive(Debug, Clone, thiserror::Error)]
+#[non_exhaustive]
+pub enum SpecError {
+    /// The file cannot be read.
+    #[error("cannot read spec `{file}`: {reason}")]
+    Io {
+        /// The file.
+        file: String,
+        /// Why, in words.
+        reason: String,
+    },
+    /// The TOML does not parse, or does not have the spec's structure (unknown key, wrong type, missing key).
+    #[error("{location}: {message}")]
+    Syntax {
+        /// Where.
+        location: Location,
+        /// What the TOML reader said.
+        message: String,
+        /// The source text, for rendering.
+        source_text: Arc<str>,
+    },
+    /// A value has the right type but is not valid.
+    #[error("{location}: `{key}`: {message}")]
+    Invalid {
+        /// Where.
+        location: Location,
+        /// The dotted key, e.g. `part[2].radius`.
+        key: String,
+        /// What is wrong and what would be right.
+        message: String,
+        /// The source text, for rendering.
+        source_text: Arc<str>,
+    },
+    /// A fault that belongs to the whole spec rather than one value.
+    #[error("{file}: {message}")]
+    Spec {
+        /// The file.
+        file: String,
+        /// What is wrong and what would be right.
+        message: String,
+    },
+    /// The run itself failed (not the spec's fault).
+    #[error("{message}")]
+    Run {
+        /// What went wrong.
+        message: String,
+    },
+}
+
+impl SpecError {
+    /// The location of the fault, when it has one.
+    #[must_use]
+    pub fn location(&self) -> Option<&Location> {
+        match self {
+            Self::Syntax { location, .. } | Self::Invalid { location, .. } => Some(location),
+            _ => None,
+        }
+    }
+
+    /// The source text the location refers to, when there is one.
+    #[must_use]
+    pub fn source_text(&self) -> Option<&str> {
+        match self {
+            Self::Syntax { source_text, .. } | Self::Invalid { source_text, .. } => Some(source_text),
+            _ => None,
+        }
+    }
+
+    /// Whether the fault is the user's input (exit code 2) rather than a failure of the run (exit code 1).
+    #[must_use]
+    pub fn is_input_error(&self) -> bool {
+        !matches!(self, Self::Run { .. })
+    }
+}

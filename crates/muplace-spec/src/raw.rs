@@ -1,0 +1,134 @@
+//! The spec file's structure as serde reads it (SPEC §4). Values that are validated later keep their spans.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+pub(crate) type S<T> = Spanned<T>;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawSpec {
+    pub device: Option<S<RawDevice>>,
+    pub evaluate: Option<RawEvaluate>,
+    #[serde(default)]
+    pub part: Vec<S<RawPart>>,
+    pub placement: Option<S<RawPlacement>>,
+    pub optimise: Option<RawOptimise>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawDevice {
+    pub origin: Option<S<[f64; 3]>>,
+    pub model: Option<S<String>>,
+    pub l1: Option<S<f64>>,
+    pub l2: Option<S<f64>>,
+    pub theta1: Option<S<[f64; 2]>>,
+    pub theta2: Option<S<Vec<f64>>>,
+    pub theta3_min: Option<S<Vec<f64>>>,
+    pub theta3_max: Option<S<Vec<f64>>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawEvaluate {
+    pub index: Option<S<String>>,
+    pub resolution: Option<S<f64>>,
+    pub unreachable: Option<S<RawUnreachable>>,
+    pub bands: Option<S<i64>>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum RawUnreachable {
+    Zero,
+    Exclude,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub(crate) enum RawShape {
+    Box,
+    Sphere,
+    Cylinder,
+    Cone,
+    Capsule,
+    PipeSector,
+    Mesh,
+}
+
+impl RawShape {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Box => "box",
+            Self::Sphere => "sphere",
+            Self::Cylinder => "cylinder",
+            Self::Cone => "cone",
+            Self::Capsule => "capsule",
+            Self::PipeSector => "pipe-sector",
+            Self::Mesh => "mesh",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum RawMode {
+    Add,
+    Subtract,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPart {
+    pub name: Option<S<String>>,
+    pub shape: S<RawShape>,
+    pub size: Option<S<[f64; 3]>>,
+    pub radius: Option<S<f64>>,
+    pub height: Option<S<f64>>,
+    pub inner_radius: Option<S<f64>>,
+    pub outer_radius: Option<S<f64>>,
+    pub angle: Option<S<f64>>,
+    pub path: Option<S<String>>,
+    pub scale: Option<S<f64>>,
+    pub position: Option<S<[f64; 3]>>,
+    #[serde(default)]
+    pub rotate: Vec<S<RawTurn>>,
+    pub mode: Option<S<RawMode>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTurn {
+    pub axis: S<toml::Value>,
+    pub deg: S<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPlacement {
+    pub position: S<[f64; 3]>,
+    #[serde(default)]
+    pub rotate: Vec<S<RawTurn>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawOptimise {
+    pub dof: Option<S<Vec<S<String>>>>,
+    pub min_reachable: Option<S<f64>>,
+    pub seed: Option<S<i64>>,
+    pub budget: Option<S<i64>>,
+    pub time_limit_s: Option<S<f64>>,
+    pub max_tilt_deg: Option<S<f64>>,
+    pub coarse_resolution: Option<S<f64>>,
+    pub bounds: Option<S<RawBounds>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawBounds {
+    pub x: Option<S<[f64; 2]>>,
+    pub y: Option<S<[f64; 2]>>,
+    pub z: Option<S<[f64; 2]>>,
+}

@@ -1,0 +1,223 @@
+//! Running a spec: evaluate a placement, optimise one.
+
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use muplace_core::{DirectField, Device, ManipulabilityIndex, PhantomDevice};
+use muplace_geometry::{EvaluationOptions, Placement, SampledWorkspace, Unreachable, evaluate};
+use muplace_optim::{GenerationRecord, PlacementProblem, optimise_placement, sensitivity};
+
+use crate::{EvaluationReport, OptimisationReport, OptimiserReport, SensitivityReport, Spec, SpecError};
+
+/// Samples the coarse exploration sampling aims at when the spec does not set `coarse_resolution`.
+pub const COARSE_SAMPLES: f64 = 3000.0;
+/// Default evaluations of the global search.
+pub const DEFAULT_BUDGET: usize = 6000;
+/// Default evaluations of the local polish at the spec's resolution.
+pub const DEFAULT_POLISH_BUDGET: usize = 400;
+
+/// Overrides of a spec's `[evaluate]` and `[placement]` for one run (command-line flags, Python keywords).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EvaluateOverrides {
+    /// Cell size, mm.
+    pub resolution_mm: Option<f64>,
+    /// Unreachable policy.
+    pub unreachable: Option<Unreachable>,
+    /// Index.
+    pub index: Option<ManipulabilityIndex>,
+    /// Placement instead of `[placement]`.
+    pub placement: Option<Placement>,
+}
+
+/// Overrides of `[optimise]` for one run.
+#[derive(Clone, Default)]
+pub struct OptimiseOverrides {
+    /// The evaluate overrides (resolution, policy, index; a placement override replaces the start).
+    pub evaluate: EvaluateOverrides,
+    /// Seed.
+    pub seed: Option<u64>,
+    /// Evaluations of the global search.
+    pub budget: Option<u64>,
+    /// Set to stop the search early (Ctrl-C); the best so far is reported with `converged = false`.
+    pub cancel: Option<Arc<AtomicBool>>,
+}
+
+/// An optimisation's report and the search's history (for recordings).
+#[derive(Debug, Clone)]
+pub struct Optimised {
+    /// The SPEC §6 object.
+    pub report: OptimisationReport,
+    /// The best placement after every generation.
+    pub history: Vec<GenerationRecord>,
+    /// The best placement.
+    pub placement: Placement,
+}
+
+/// The field a spec evaluates: the device's closed form in the spec's user frame.
+pub type SpecField = DirectField<Arc<PhantomDevice>>;
+
+fn checked_resolution(resolution: f64) -> Result<f64, SpecError> {
+    if resolution.is_finite() && resolution > 0.0 {
+        Ok(resolution)
+    } else {
+        Err(SpecError::Spec {
+            file: "resolution".to_owned(),
+            message: format!("the resolution must be a finite number of mm greater than 0, found {resolution}"),
+        })
+    }
+}
+
+impl Spec {
+    /// The evaluation settings after overrides.
+    #[must_use]
+    pub fn settings(&self, o: &EvaluateOverrides) -> (ManipulabilityIndex, f64, EvaluationOptions) {
+        let index = o.index.unwrap_or(self.evaluate.index);
+        let resolution = o.resolution_mm.unwrap_or(self.evaluate.resolution_mm);
+        let bands = if index == ManipulabilityIndex::InverseCondition { self.evaluate.bands } else { 0 };
+        (index, resolution, EvaluationOptions { unreachable: o.unreachable.unwrap_or(self.evaluate.unreachable), bands })
+    }
+
+    /// The μ field of the spec's device, user frame and `index`.
+    #[must_use]
+    pub fn field(&self, index: ManipulabilityIndex) -> SpecField {
+        DirectField::new(self.device.clone(), self.frame, index)
+    }
+
+    /// The EW sampled at `resolution_mm` (with its coarse companion for the error estimate).
+    ///
+    /// # Errors
+    /// [`SpecError::Spec`] when the sampling is refused (cap, empty EW).
+    pub fn sample(&self, resolution_mm: f64) -> Result<SampledWorkspace, SpecError> {
+        let resolution = checked_resolution(resolution_mm)?;
+        SampledWorkspace::new(&self.workspace, resolution)
+            .map_err(|e| SpecError::Spec { file: self.file.clone(), message: e.to_string() })
+    }
+
+    fn report(&self, sampled: &SampledWorkspace, placement: &Placement, o: &EvaluateOverrides) -> EvaluationReport {
+        let (index, resolution, options) = self.settings(o);
+        let evaluation = evaluate(sampled, &self.field(index), placement, &options);
+        EvaluationReport::new(self.device.name(), index.name(), options.unreachable.name(), resolution, placement, evaluation)
+    }
+
+    /// Evaluate the spec's placement (or the override's), as `muplace evaluate` does.
+    ///
+    /// ```
+    /// let spec = muplace_spec::Spec::from_toml(
+    ///     "[[part]]\nshape = \"box\"\nsize = [100.0, 100.0, 100.0]\n[placement]\nposition = [-10.0, 94.0, 151.0]\n",
+    ///     "A2.toml", ".".as_ref())?;
+    /// let report = spec.evaluate(&Default::default())?;
+    /// assert!(report.mu_v > 0.5 && report.samples == 125_000);
+    /// # Ok::<(), muplace_spec::SpecError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SpecError::Spec`] without a placement, or when the sampling is refused.
+    pub fn evaluate(&self, o: &EvaluateOverrides) -> Result<EvaluationReport, SpecError> {
+        let placement = o.placement.or(self.placement).ok_or_else(|| SpecError::Spec {
+            file: self.file.clone(),
+            message: "evaluate needs a placement: add a [placement] table with position = [x, y, z] (mm) and \
+                      optionally rotate = [{ axis = \"z\", deg = 45.0 }], or run `muplace optimise` to find one"
+                .to_owned(),
+        })?;
+        let (_, resolution, _) = self.settings(o);
+        let sampled = self.sample(resolution)?;
+        Ok(self.report(&sampled, &placement, o))
+    }
+
+    /// The CG bounds of the search: `[optimise.bounds]` where given, the device's RW bounding box elsewhere.
+    #[must_use]
+    pub fn search_bounds(&self) -> [[f64; 2]; 3] {
+        let (lo, hi) = self.device.workspace_bounds();
+        let (lo, hi) = (self.frame.to_user(&lo), self.frame.to_user(&hi));
+        [0, 1, 2].map(|k| self.optimise.bounds[k].unwrap_or([lo[k], hi[k]]))
+    }
+
+    /// Optimise the placement, as `muplace optimise` does. `progress` sees every generation and may stop it.
+    ///
+    /// # Errors
+    /// [`SpecError::Spec`] when the sampling is refused or the bounds exclude every placement,
+    /// [`SpecError::Run`] when the search fails.
+    pub fn optimise(
+        &self,
+        o: &OptimiseOverrides,
+        progress: &mut dyn FnMut(&GenerationRecord) -> ControlFlow<()>,
+    ) -> Result<Optimised, SpecError> {
+        let (index, resolution, options) = self.settings(&o.evaluate);
+        let fine = self.sample(resolution)?;
+        let coarse_resolution = self
+            .optimise
+            .coarse_resolution_mm
+            .unwrap_or_else(|| (fine.volume_mm3() / COARSE_SAMPLES).cbrt())
+            .max(resolution);
+        let coarse = if coarse_resolution > resolution {
+            SampledWorkspace::sample(&self.workspace, coarse_resolution)
+                .map_err(|e| SpecError::Spec { file: self.file.clone(), message: e.to_string() })?
+        } else {
+            fine.clone()
+        };
+        let bounds = self.search_bounds();
+        let (lo, hi) = self.device.workspace_bounds();
+        let (rw_lo, rw_hi) = (self.frame.to_user(&lo), self.frame.to_user(&hi));
+        for k in 0..3 {
+            if bounds[k][1] < rw_lo[k] || bounds[k][0] > rw_hi[k] {
+                return Err(SpecError::Spec {
+                    file: self.file.clone(),
+                    message: format!(
+                        "`optimise.bounds.{}` = [{}, {}] lies wholly outside the device's reach on that axis \
+                         ([{:.1}, {:.1}] mm in this spec's frame): no placement can be feasible; widen or move the bounds",
+                        crate::DOF_NAMES[k],
+                        bounds[k][0],
+                        bounds[k][1],
+                        rw_lo[k],
+                        rw_hi[k]
+                    ),
+                });
+            }
+        }
+        let start = o.evaluate.placement.or(self.placement).unwrap_or_else(|| {
+            Placement::new([0, 1, 2].map(|k| 0.5 * (bounds[k][0] + bounds[k][1])), nalgebra::UnitQuaternion::identity())
+        });
+        let field = self.field(index);
+        let seed = o.seed.unwrap_or(self.optimise.seed);
+        let problem = PlacementProblem {
+            fine: &fine,
+            coarse: &coarse,
+            field: &field,
+            options,
+            start,
+            free: self.optimise.free,
+            bounds,
+            max_tilt_deg: self.optimise.max_tilt_deg,
+            min_reachable: self.optimise.min_reachable,
+            seed,
+            budget: o.budget.or(self.optimise.budget).map_or(DEFAULT_BUDGET, |b| b as usize),
+            polish_budget: DEFAULT_POLISH_BUDGET,
+            time_limit: self.optimise.time_limit_s.map(Duration::from_secs_f64),
+            cancel: o.cancel.clone().unwrap_or_default(),
+        };
+        let result = optimise_placement(&problem, progress).map_err(|e| SpecError::Run { message: format!("the optimiser failed: {e}") })?;
+        let best = self.report(&fine, &result.placement, &o.evaluate);
+        let baseline = self.placement.map(|p| self.report(&fine, &p, &o.evaluate));
+        let sensitivity = sensitivity(&fine, &field, &options, &result.placement, 5.0, 5.0)
+            .into_iter()
+            .map(|s| SensitivityReport { axis: s.axis.to_owned(), step: s.step, unit: s.unit.to_owned(), mu_v: s.mu_v, drop: s.drop })
+            .collect();
+        let report = OptimisationReport {
+            best,
+            feasible: result.feasible,
+            baseline,
+            optimiser: OptimiserReport {
+                method: "ipop-cma-es + local cma-es polish".to_owned(),
+                evaluations: result.evaluations,
+                seconds: result.seconds,
+                restarts: result.restarts,
+                seed,
+                converged: result.converged,
+            },
+            sensitivity,
+        };
+        Ok(Optimised { report, history: result.history, placement: result.placement })
+    }
+}

@@ -1,0 +1,469 @@
+//! A validated spec: device, evaluation settings, EW, placement and optimiser settings.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use muplace_core::{CoreError, LimitTable, ManipulabilityIndex, PhantomDevice, PhantomParams, UserFrame};
+use muplace_geometry::{
+    EffectiveWorkspace, GeometryError, Mode, Part, Placement, Shape, Turn, Unreachable, load_mesh, rotation_from_turns,
+};
+use nalgebra::UnitQuaternion;
+
+use crate::error::{Location, SpecError};
+use crate::raw::{RawDevice, RawMode, RawOptimise, RawPart, RawShape, RawSpec, RawTurn, RawUnreachable, S};
+
+/// The largest `bands` a spec may ask for.
+pub const MAX_BANDS: u32 = 1000;
+/// The largest optimiser budget, in evaluations.
+pub const MAX_BUDGET: u64 = 10_000_000;
+
+/// Evaluation settings of `[evaluate]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvaluateSettings {
+    /// The manipulability index.
+    pub index: ManipulabilityIndex,
+    /// Sample cell size, mm.
+    pub resolution_mm: f64,
+    /// The unreachable policy.
+    pub unreachable: Unreachable,
+    /// 0 for continuous μ, else the number of bands.
+    pub bands: u32,
+}
+
+impl Default for EvaluateSettings {
+    fn default() -> Self {
+        Self { index: ManipulabilityIndex::InverseCondition, resolution_mm: 2.0, unreachable: Unreachable::Zero, bands: 0 }
+    }
+}
+
+/// The degrees of freedom of a placement, in the order of SPEC §4's `dof` list.
+pub const DOF_NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+
+/// Optimiser settings of `[optimise]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OptimiseSettings {
+    /// Which of x, y, z, rx, ry, rz are free (the others stay at the `[placement]` value).
+    pub free: [bool; 6],
+    /// Required reachable fraction.
+    pub min_reachable: f64,
+    /// Random seed.
+    pub seed: u64,
+    /// Evaluation budget of the global search (`None`: the optimiser's default).
+    pub budget: Option<u64>,
+    /// Wall-clock limit, seconds.
+    pub time_limit_s: Option<f64>,
+    /// Largest allowed tilt of the EW's up axis (Y) from vertical, degrees.
+    pub max_tilt_deg: Option<f64>,
+    /// Cell size while exploring, mm (`None`: chosen from the EW's size).
+    pub coarse_resolution_mm: Option<f64>,
+    /// Bounds of the CG position per axis, mm (user frame); `None` = the device's RW bounding box.
+    pub bounds: [Option<[f64; 2]>; 3],
+}
+
+impl Default for OptimiseSettings {
+    fn default() -> Self {
+        Self {
+            free: [true; 6],
+            min_reachable: 1.0,
+            seed: 0,
+            budget: None,
+            time_limit_s: None,
+            max_tilt_deg: None,
+            coarse_resolution_mm: None,
+            bounds: [None; 3],
+        }
+    }
+}
+
+/// A spec file, parsed and validated.
+#[derive(Debug, Clone)]
+pub struct Spec {
+    /// The file's name for messages.
+    pub file: String,
+    /// The device.
+    pub device: Arc<PhantomDevice>,
+    /// The user frame (`[device] origin`).
+    pub frame: UserFrame,
+    /// `[evaluate]`.
+    pub evaluate: EvaluateSettings,
+    /// The effective workspace.
+    pub workspace: EffectiveWorkspace,
+    /// `[placement]`, if given.
+    pub placement: Option<Placement>,
+    /// `[optimise]`.
+    pub optimise: OptimiseSettings,
+    /// The source text.
+    pub source: Arc<str>,
+}
+
+/// Reads a spec and builds error locations from spans.
+struct Reader<'a> {
+    file: &'a str,
+    source: &'a Arc<str>,
+    base: &'a Path,
+}
+
+impl Reader<'_> {
+    fn invalid(&self, span: std::ops::Range<usize>, key: impl Into<String>, message: impl Into<String>) -> SpecError {
+        SpecError::Invalid {
+            location: Location::new(self.file, self.source, span),
+            key: key.into(),
+            message: message.into(),
+            source_text: self.source.clone(),
+        }
+    }
+
+    fn spec_error(&self, message: impl Into<String>) -> SpecError {
+        SpecError::Spec { file: self.file.to_owned(), message: message.into() }
+    }
+
+    fn positive(&self, value: &S<f64>, key: &str) -> Result<f64, SpecError> {
+        let v = *value.get_ref();
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.invalid(value.span(), key, format!("must be a finite number greater than 0, found {v}")))
+        }
+    }
+
+    fn finite<const N: usize>(&self, value: &S<[f64; N]>, key: &str) -> Result<[f64; N], SpecError> {
+        let v = *value.get_ref();
+        match v.iter().position(|c| !c.is_finite()) {
+            Some(i) => Err(self.invalid(value.span(), key, format!("entry {} is {}; every entry must be a finite number", i + 1, v[i]))),
+            None => Ok(v),
+        }
+    }
+
+    fn turns(&self, turns: &[S<RawTurn>], key: &str) -> Result<UnitQuaternion<f64>, SpecError> {
+        let mut list = Vec::with_capacity(turns.len());
+        for (i, turn) in turns.iter().enumerate() {
+            let key = format!("{key}[{}]", i + 1);
+            let raw = turn.get_ref();
+            let axis_span = raw.axis.span();
+            let axis = match raw.axis.get_ref() {
+                toml::Value::String(s) => match s.as_str() {
+                    "x" | "X" => [1.0, 0.0, 0.0],
+                    "y" | "Y" => [0.0, 1.0, 0.0],
+                    "z" | "Z" => [0.0, 0.0, 1.0],
+                    other => {
+                        return Err(self.invalid(axis_span, format!("{key}.axis"), format!("unknown axis \"{other}\"; use \"x\", \"y\", \"z\" or [ax, ay, az]")));
+                    }
+                },
+                toml::Value::Array(a) if a.len() == 3 => {
+                    let mut v = [0.0; 3];
+                    for (k, c) in a.iter().enumerate() {
+                        v[k] = match c {
+                            toml::Value::Float(f) => *f,
+                            toml::Value::Integer(n) => *n as f64,
+                            _ => return Err(self.invalid(axis_span.clone(), format!("{key}.axis"), "an axis vector holds three numbers")),
+                        };
+                    }
+                    if v.iter().any(|c| !c.is_finite()) {
+                        return Err(self.invalid(axis_span, format!("{key}.axis"), "every entry of the axis must be a finite number"));
+                    }
+                    if v.iter().all(|c| *c == 0.0) {
+                        return Err(self.invalid(axis_span, format!("{key}.axis"), "the axis must not be the zero vector; use \"x\", \"y\", \"z\" or a non-zero [ax, ay, az]"));
+                    }
+                    v
+                }
+                _ => return Err(self.invalid(axis_span, format!("{key}.axis"), "expected \"x\", \"y\", \"z\" or an array of three numbers [ax, ay, az]")),
+            };
+            let deg = *raw.deg.get_ref();
+            if !deg.is_finite() {
+                return Err(self.invalid(raw.deg.span(), format!("{key}.deg"), format!("must be a finite number of degrees, found {deg}")));
+            }
+            list.push(Turn { axis, deg });
+        }
+        rotation_from_turns(&list).map_err(|e| self.spec_error(format!("`{key}`: {e}")))
+    }
+
+    fn device(&self, raw: Option<&S<RawDevice>>) -> Result<(Arc<PhantomDevice>, UserFrame), SpecError> {
+        let Some(raw) = raw else { return Ok((Arc::new(PhantomDevice::omni()), UserFrame::default())) };
+        let span = raw.span();
+        let d = raw.get_ref();
+        let origin = d.origin.as_ref().map(|o| self.finite(o, "device.origin")).transpose()?.unwrap_or([0.0; 3]);
+        let model = d.model.as_ref().map_or("phantom-omni", |m| m.get_ref().as_str());
+        let custom_keys = [
+            ("l1", d.l1.as_ref().map(S::span)),
+            ("l2", d.l2.as_ref().map(S::span)),
+            ("theta1", d.theta1.as_ref().map(S::span)),
+            ("theta2", d.theta2.as_ref().map(S::span)),
+            ("theta3_min", d.theta3_min.as_ref().map(S::span)),
+            ("theta3_max", d.theta3_max.as_ref().map(S::span)),
+        ];
+        let device = if model == "phantom" {
+            let required = |key: &str| self.invalid(span.clone(), "device", format!("a custom device (model = \"phantom\") needs `{key}`"));
+            let l1 = self.positive(d.l1.as_ref().ok_or_else(|| required("l1"))?, "device.l1")?;
+            let l2 = self.positive(d.l2.as_ref().ok_or_else(|| required("l2"))?, "device.l2")?;
+            let theta1 = d.theta1.as_ref().ok_or_else(|| required("theta1"))?;
+            let t2 = d.theta2.as_ref().ok_or_else(|| required("theta2"))?;
+            let t3min = d.theta3_min.as_ref().ok_or_else(|| required("theta3_min"))?;
+            let t3max = d.theta3_max.as_ref().ok_or_else(|| required("theta3_max"))?;
+            let limits = LimitTable::new(t2.get_ref(), t3min.get_ref(), t3max.get_ref()).map_err(|e| {
+                let (key, s) = match &e {
+                    CoreError::BadLimitTable { key: "theta3_min", .. } => ("device.theta3_min", t3min.span()),
+                    CoreError::BadLimitTable { key: "theta3_max", .. } => ("device.theta3_max", t3max.span()),
+                    _ => ("device.theta2", t2.span()),
+                };
+                self.invalid(s, key, e.to_string())
+            })?;
+            let params = PhantomParams { name: "phantom".to_owned(), l1, l2, theta1_deg: *theta1.get_ref(), limits };
+            PhantomDevice::new(params).map_err(|e| self.invalid(theta1.span(), "device.theta1", e.to_string()))?
+        } else {
+            if let Some((key, Some(s))) = custom_keys.iter().find(|(_, s)| s.is_some()) {
+                return Err(self.invalid(s.clone(), format!("device.{key}"), format!("`{key}` is only for a custom device: set model = \"phantom\" to define one, or remove `{key}` to use the built-in \"{model}\"")));
+            }
+            PhantomDevice::builtin(model).map_err(|e| {
+                let s = d.model.as_ref().map_or(span.clone(), S::span);
+                self.invalid(s, "device.model", format!("{e}, or \"phantom\" for a custom device of the family"))
+            })?
+        };
+        Ok((Arc::new(device), UserFrame::new(origin)))
+    }
+
+    fn part(&self, index: usize, raw: &S<RawPart>) -> Result<Part, SpecError> {
+        let key = format!("part[{index}]");
+        let p = raw.get_ref();
+        let shape = *p.shape.get_ref();
+        let name = p.name.as_ref().map_or_else(|| "ew".to_owned(), |n| n.get_ref().clone());
+        let all: [(&str, Option<std::ops::Range<usize>>); 9] = [
+            ("size", p.size.as_ref().map(S::span)),
+            ("radius", p.radius.as_ref().map(S::span)),
+            ("height", p.height.as_ref().map(S::span)),
+            ("inner_radius", p.inner_radius.as_ref().map(S::span)),
+            ("outer_radius", p.outer_radius.as_ref().map(S::span)),
+            ("angle", p.angle.as_ref().map(S::span)),
+            ("path", p.path.as_ref().map(S::span)),
+            ("scale", p.scale.as_ref().map(S::span)),
+            ("", None),
+        ];
+        let needs: &[&str] = match shape {
+            RawShape::Box => &["size"],
+            RawShape::Sphere => &["radius"],
+            RawShape::Cylinder | RawShape::Cone | RawShape::Capsule => &["radius", "height"],
+            RawShape::PipeSector => &["inner_radius", "outer_radius", "height", "angle"],
+            RawShape::Mesh => &["path"],
+        };
+        let optional: &[&str] = if shape == RawShape::Mesh { &["scale"] } else { &[] };
+        for (k, s) in &all {
+            if let Some(s) = s {
+                if !needs.contains(k) && !optional.contains(k) {
+                    return Err(self.invalid(s.clone(), format!("{key}.{k}"), format!("`{k}` does not apply to shape = \"{}\", which takes {}", shape.name(), needs.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "))));
+                }
+            }
+        }
+        for need in needs {
+            if all.iter().any(|(k, s)| k == need && s.is_none()) {
+                return Err(self.invalid(raw.span(), key.clone(), format!("shape = \"{}\" needs `{need}`", shape.name())));
+            }
+        }
+        let num = |v: &Option<S<f64>>, k: &str| -> Result<f64, SpecError> {
+            match v {
+                Some(v) => self.positive(v, &format!("{key}.{k}")),
+                None => Err(self.invalid(raw.span(), key.clone(), format!("shape = \"{}\" needs `{k}`", shape.name()))),
+            }
+        };
+        let geometry = |r: Result<Shape, GeometryError>, s: std::ops::Range<usize>, k: &str| {
+            r.map_err(|e| self.invalid(s, format!("{key}.{k}"), e.to_string()))
+        };
+        let solid = match shape {
+            RawShape::Box => {
+                let size = p.size.as_ref().map(|s| self.finite(s, &format!("{key}.size"))).transpose()?.unwrap_or_default();
+                let s = p.size.as_ref().map_or(raw.span(), S::span);
+                if let Some(bad) = size.iter().find(|v| **v <= 0.0) {
+                    return Err(self.invalid(s, format!("{key}.size"), format!("every side must be greater than 0, found {bad}")));
+                }
+                geometry(Shape::cuboid(size), s, "size")?
+            }
+            RawShape::Sphere => Shape::sphere(num(&p.radius, "radius")?).map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::Cylinder => Shape::cylinder(num(&p.radius, "radius")?, num(&p.height, "height")?).map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::Cone => Shape::cone(num(&p.radius, "radius")?, num(&p.height, "height")?).map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::Capsule => Shape::capsule(num(&p.radius, "radius")?, num(&p.height, "height")?).map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::PipeSector => {
+                let inner = p.inner_radius.as_ref().map_or(0.0, |v| *v.get_ref());
+                let inner_span = p.inner_radius.as_ref().map_or(raw.span(), S::span);
+                if !(inner.is_finite() && inner >= 0.0) {
+                    return Err(self.invalid(inner_span, format!("{key}.inner_radius"), format!("must be a finite number ≥ 0, found {inner}")));
+                }
+                let outer = num(&p.outer_radius, "outer_radius")?;
+                if inner >= outer {
+                    return Err(self.invalid(inner_span, format!("{key}.inner_radius"), format!("must be smaller than `outer_radius` ({outer}), found {inner}")));
+                }
+                let height = num(&p.height, "height")?;
+                let angle = p.angle.as_ref().map_or(0.0, |v| *v.get_ref());
+                let angle_span = p.angle.as_ref().map_or(raw.span(), S::span);
+                geometry(Shape::pipe_sector(inner, outer, height, angle), angle_span, "angle")?
+            }
+            RawShape::Mesh => {
+                let path = p.path.as_ref().map(|v| v.get_ref().clone()).unwrap_or_default();
+                let path_span = p.path.as_ref().map_or(raw.span(), S::span);
+                let scale = p.scale.as_ref().map(|s| self.positive(s, &format!("{key}.scale"))).transpose()?.unwrap_or(1.0);
+                let resolved = if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { self.base.join(&path) };
+                let mesh = load_mesh(&resolved, scale).map_err(|e| self.invalid(path_span, format!("{key}.path"), e.to_string()))?;
+                Shape::Mesh(mesh)
+            }
+        };
+        let position = p.position.as_ref().map(|v| self.finite(v, &format!("{key}.position"))).transpose()?.unwrap_or([0.0; 3]);
+        let rotation = self.turns(&p.rotate, &format!("{key}.rotate"))?;
+        let mode = match p.mode.as_ref().map(|m| *m.get_ref()) {
+            Some(RawMode::Subtract) => Mode::Subtract,
+            _ => Mode::Add,
+        };
+        Ok(Part::new(&name, solid, position, rotation, mode))
+    }
+
+    fn optimise(&self, raw: Option<&RawOptimise>) -> Result<OptimiseSettings, SpecError> {
+        let mut settings = OptimiseSettings::default();
+        let Some(o) = raw else { return Ok(settings) };
+        if let Some(dof) = &o.dof {
+            settings.free = [false; 6];
+            for entry in dof.get_ref() {
+                let name = entry.get_ref().as_str();
+                let Some(k) = DOF_NAMES.iter().position(|d| *d == name) else {
+                    return Err(self.invalid(entry.span(), "optimise.dof", format!("unknown degree of freedom \"{name}\"; use any of \"x\", \"y\", \"z\", \"rx\", \"ry\", \"rz\"")));
+                };
+                settings.free[k] = true;
+            }
+            if !settings.free.iter().any(|f| *f) {
+                return Err(self.invalid(dof.span(), "optimise.dof", "lists no degree of freedom; leave one or more of \"x\", \"y\", \"z\", \"rx\", \"ry\", \"rz\" free (or use `muplace evaluate` for a fixed placement)"));
+            }
+        }
+        if let Some(v) = &o.min_reachable {
+            let m = *v.get_ref();
+            if !(m.is_finite() && (0.0..=1.0).contains(&m)) {
+                return Err(self.invalid(v.span(), "optimise.min_reachable", format!("must be a fraction in [0, 1], found {m}")));
+            }
+            settings.min_reachable = m;
+        }
+        if let Some(v) = &o.seed {
+            settings.seed = u64::try_from(*v.get_ref()).map_err(|_| self.invalid(v.span(), "optimise.seed", format!("must be a whole number ≥ 0, found {}", v.get_ref())))?;
+        }
+        if let Some(v) = &o.budget {
+            let b = *v.get_ref();
+            if b < 1 || b as u64 > MAX_BUDGET {
+                return Err(self.invalid(v.span(), "optimise.budget", format!("must be a number of evaluations in [1, {MAX_BUDGET}], found {b}")));
+            }
+            settings.budget = Some(b as u64);
+        }
+        if let Some(v) = &o.time_limit_s {
+            settings.time_limit_s = Some(self.positive(v, "optimise.time_limit_s")?);
+        }
+        if let Some(v) = &o.max_tilt_deg {
+            let t = *v.get_ref();
+            if !(t.is_finite() && (0.0..=180.0).contains(&t)) {
+                return Err(self.invalid(v.span(), "optimise.max_tilt_deg", format!("must be an angle in [0, 180] degrees, found {t}")));
+            }
+            settings.max_tilt_deg = Some(t);
+        }
+        if let Some(v) = &o.coarse_resolution {
+            settings.coarse_resolution_mm = Some(self.positive(v, "optimise.coarse_resolution")?);
+        }
+        if let Some(b) = &o.bounds {
+            for (k, axis) in [&b.get_ref().x, &b.get_ref().y, &b.get_ref().z].into_iter().enumerate() {
+                if let Some(range) = axis {
+                    let key = format!("optimise.bounds.{}", DOF_NAMES[k]);
+                    let [lo, hi] = self.finite(range, &key)?;
+                    if lo > hi {
+                        return Err(self.invalid(range.span(), key, format!("must be [min, max] with min ≤ max, found [{lo}, {hi}]")));
+                    }
+                    settings.bounds[k] = Some([lo, hi]);
+                }
+            }
+        }
+        Ok(settings)
+    }
+}
+
+impl Spec {
+    /// Read and validate a spec file. Mesh paths are relative to the file's folder.
+    ///
+    /// # Errors
+    /// [`SpecError::Io`] when the file cannot be read; otherwise as [`Spec::from_toml`].
+    pub fn from_file(path: &Path) -> Result<Self, SpecError> {
+        let file = path.display().to_string();
+        if path.is_dir() {
+            return Err(SpecError::Io { file, reason: "it is a directory; give the path of a .toml spec file".to_owned() });
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError::Io {
+            file: file.clone(),
+            reason: match e.kind() {
+                std::io::ErrorKind::NotFound => "no such file; check the path".to_owned(),
+                std::io::ErrorKind::InvalidData => "it is not UTF-8 text; a spec is a TOML file".to_owned(),
+                _ => e.to_string(),
+            },
+        })?;
+        let base = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        Self::from_toml(&text, &file, &base)
+    }
+
+    /// Parse and validate spec text. `file` names it in messages; `base` is the folder mesh paths are relative to.
+    ///
+    /// ```
+    /// let spec = muplace_spec::Spec::from_toml(r#"
+    ///     [[part]]
+    ///     shape = "box"
+    ///     size = [100.0, 100.0, 100.0]
+    ///     [placement]
+    ///     position = [0.0, 0.0, 150.0]
+    /// "#, "cube.toml", ".".as_ref())?;
+    /// assert_eq!(spec.workspace.parts().len(), 1);
+    /// let err = muplace_spec::Spec::from_toml("[[part]]\nshape = \"sphere\"\nradus = 3.0\n", "bad.toml", ".".as_ref()).unwrap_err();
+    /// assert!(err.to_string().starts_with("bad.toml:3:1"), "{err}");
+    /// # Ok::<(), muplace_spec::SpecError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SpecError::Syntax`] for TOML and structure faults, [`SpecError::Invalid`] for bad values, both located;
+    /// [`SpecError::Spec`] for faults of the whole spec.
+    pub fn from_toml(text: &str, file: &str, base: &Path) -> Result<Self, SpecError> {
+        let source: Arc<str> = Arc::from(text);
+        let raw: RawSpec = toml::from_str(text).map_err(|e| SpecError::Syntax {
+            location: Location::new(file, text, e.span().unwrap_or(0..0)),
+            message: e.message().trim().to_owned(),
+            source_text: source.clone(),
+        })?;
+        let reader = Reader { file, source: &source, base };
+        let (device, frame) = reader.device(raw.device.as_ref())?;
+        let mut evaluate = EvaluateSettings::default();
+        if let Some(e) = &raw.evaluate {
+            if let Some(index) = &e.index {
+                evaluate.index = index.get_ref().parse().map_err(|err: CoreError| reader.invalid(index.span(), "evaluate.index", err.to_string()))?;
+            }
+            if let Some(r) = &e.resolution {
+                evaluate.resolution_mm = reader.positive(r, "evaluate.resolution")?;
+            }
+            if let Some(u) = &e.unreachable {
+                evaluate.unreachable = match u.get_ref() {
+                    RawUnreachable::Zero => Unreachable::Zero,
+                    RawUnreachable::Exclude => Unreachable::Exclude,
+                };
+            }
+            if let Some(b) = &e.bands {
+                let n = *b.get_ref();
+                if !(0..=i64::from(MAX_BANDS)).contains(&n) {
+                    return Err(reader.invalid(b.span(), "evaluate.bands", format!("must be 0 (continuous) or a number of bands up to {MAX_BANDS}, found {n}")));
+                }
+                if n > 0 && evaluate.index != ManipulabilityIndex::InverseCondition {
+                    return Err(reader.invalid(b.span(), "evaluate.bands", format!("bands split [0, 1] and so apply to index = \"inverse-condition\" only, not \"{}\"; set bands = 0", evaluate.index)));
+                }
+                evaluate.bands = n as u32;
+            }
+        }
+        if raw.part.is_empty() {
+            return Err(reader.spec_error("the spec has no [[part]]: add at least one, e.g. [[part]] shape = \"box\" size = [100.0, 100.0, 100.0]"));
+        }
+        let parts = raw.part.iter().enumerate().map(|(i, p)| reader.part(i + 1, p)).collect::<Result<Vec<_>, _>>()?;
+        let workspace = EffectiveWorkspace::new(parts).map_err(|e| reader.spec_error(e.to_string()))?;
+        let placement = raw
+            .placement
+            .as_ref()
+            .map(|p| -> Result<Placement, SpecError> {
+                let position = reader.finite(&p.get_ref().position, "placement.position")?;
+                let rotation = reader.turns(&p.get_ref().rotate, "placement.rotate")?;
+                Ok(Placement::new(position, rotation))
+            })
+            .transpose()?;
+        let optimise = reader.optimise(raw.optimise.as_ref())?;
+        Ok(Self { file: file.to_owned(), device, frame, evaluate, workspace, placement, optimise, source })
+    }
+}

@@ -1,0 +1,232 @@
+//! Commands of the `muplace` tool.
+
+mod diagnostics;
+mod output;
+mod tables;
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::{Parser, Subcommand, ValueEnum};
+use muplace_core::{Device, ManipulabilityIndex, PhantomDevice, RealWorkspace, UserFrame, builtin_devices};
+use muplace_geometry::Unreachable;
+use muplace_spec::{EvaluateOverrides, OptimiseOverrides, Spec};
+
+pub use diagnostics::Failure;
+
+/// Placement optimiser for haptic devices: where should the effective workspace sit so that its volumetric
+/// average manipulability μ_v is highest? Units: mm and degrees.
+#[derive(Debug, Parser)]
+#[command(name = "muplace", version, about, long_about = None)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Policy {
+    Zero,
+    Exclude,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum IndexName {
+    InverseCondition,
+    Yoshikawa,
+    MinSingularValue,
+}
+
+impl From<IndexName> for ManipulabilityIndex {
+    fn from(i: IndexName) -> Self {
+        match i {
+            IndexName::InverseCondition => Self::InverseCondition,
+            IndexName::Yoshikawa => Self::Yoshikawa,
+            IndexName::MinSingularValue => Self::MinSingularValue,
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+struct EvaluateFlags {
+    /// Print exactly one JSON object (SPEC §6) on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Sample cell size, mm (overrides `[evaluate] resolution`).
+    #[arg(long, value_name = "MM")]
+    resolution: Option<f64>,
+    /// How unreachable EW points count (overrides `[evaluate] unreachable`).
+    #[arg(long, value_enum)]
+    unreachable: Option<Policy>,
+    /// Manipulability index (overrides `[evaluate] index`).
+    #[arg(long, value_enum)]
+    index: Option<IndexName>,
+    /// Also write the JSON object to FILE (atomically).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+impl EvaluateFlags {
+    fn overrides(&self) -> EvaluateOverrides {
+        EvaluateOverrides {
+            resolution_mm: self.resolution,
+            unreachable: self.unreachable.map(|p| match p {
+                Policy::Zero => Unreachable::Zero,
+                Policy::Exclude => Unreachable::Exclude,
+            }),
+            index: self.index.map(Into::into),
+            placement: None,
+        }
+    }
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// List the built-in devices with their link lengths, limits, RW volume and bounding box.
+    Devices {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Summarise the real workspace and its μ distribution.
+    Map {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// A spec whose [device] to map (default: the built-in phantom-omni).
+        #[arg(long, value_name = "SPEC")]
+        spec: Option<PathBuf>,
+        /// Manipulability index.
+        #[arg(long, value_enum, default_value = "inverse-condition")]
+        index: IndexName,
+        /// Sample spacing of the summary, mm.
+        #[arg(long, value_name = "MM", default_value_t = 1.0)]
+        spacing: f64,
+    },
+    /// Score the placement of a spec's effective workspace.
+    Evaluate {
+        /// The spec file (TOML).
+        spec: PathBuf,
+        #[command(flatten)]
+        flags: EvaluateFlags,
+    },
+    /// Find the placement with the highest μ_v (with no spec: the built-in shoulder example).
+    #[command(alias = "optimize")]
+    Optimise {
+        /// The spec file (TOML); the built-in shoulder of SPEC §5 when left out.
+        spec: Option<PathBuf>,
+        #[command(flatten)]
+        flags: EvaluateFlags,
+        /// Random seed (overrides `[optimise] seed`).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Evaluations of the global search (overrides `[optimise] budget`).
+        #[arg(long)]
+        budget: Option<u64>,
+    },
+}
+
+/// Run the parsed command.
+///
+/// # Errors
+/// A [`Failure`] with the exit code and the rendered report.
+pub fn run(args: Args) -> Result<(), Failure> {
+    match args.command {
+        Command::Devices { json } => devices(json),
+        Command::Map { json, spec, index, spacing } => map(json, spec.as_deref(), index.into(), spacing),
+        Command::Evaluate { spec, flags } => evaluate(&spec, &flags),
+        Command::Optimise { spec, flags, seed, budget } => optimise(spec.as_deref(), &flags, seed, budget),
+    }
+}
+
+fn load(path: &Path) -> Result<Spec, Failure> {
+    Spec::from_file(path).map_err(Failure::from)
+}
+
+fn devices(json: bool) -> Result<(), Failure> {
+    let listing: Vec<serde_json::Value> = builtin_devices()
+        .iter()
+        .map(|d| {
+            let rw = RealWorkspace::analyse(d, &UserFrame::default(), ManipulabilityIndex::InverseCondition, 1.0);
+            tables::device_json(d, &rw)
+        })
+        .collect();
+    if json {
+        output::print_json(&serde_json::json!({ "devices": listing }))
+    } else {
+        for d in &listing {
+            print!("{}", tables::device_table(d));
+        }
+        Ok(())
+    }
+}
+
+fn map(json: bool, spec: Option<&Path>, index: ManipulabilityIndex, spacing: f64) -> Result<(), Failure> {
+    if !(spacing.is_finite() && spacing > 0.0) {
+        return Err(Failure::usage(format!("--spacing must be a number of mm greater than 0, found {spacing}")));
+    }
+    let (device, frame): (Arc<PhantomDevice>, UserFrame) = match spec {
+        Some(path) => {
+            let spec = load(path)?;
+            (spec.device.clone(), spec.frame)
+        }
+        None => (Arc::new(PhantomDevice::omni()), UserFrame::default()),
+    };
+    let rw = RealWorkspace::analyse(device.as_ref(), &frame, index, spacing);
+    let value = tables::map_json(device.name(), &rw);
+    if json { output::print_json(&value) } else { print!("{}", tables::map_table(&value)); Ok(()) }
+}
+
+fn evaluate(path: &Path, flags: &EvaluateFlags) -> Result<(), Failure> {
+    let spec = load(path)?;
+    let report = spec.evaluate(&flags.overrides()).map_err(Failure::from)?;
+    if let Some(out) = &flags.out {
+        output::write_json(out, &report)?;
+    }
+    if flags.json {
+        output::print_json(&report)
+    } else {
+        print!("{}", tables::evaluation_table(&spec.file, &report));
+        Ok(())
+    }
+}
+
+fn optimise(path: Option<&Path>, flags: &EvaluateFlags, seed: Option<u64>, budget: Option<u64>) -> Result<(), Failure> {
+    let spec = match path {
+        Some(path) => load(path)?,
+        None => Spec::from_toml(muplace::BUILTIN_SHOULDER, "<built-in shoulder>", Path::new(".")).map_err(Failure::from)?,
+    };
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = cancel.clone();
+    // A first Ctrl-C stops the search and prints the best so far; a second one ends the process.
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    let overrides = OptimiseOverrides { evaluate: flags.overrides(), seed, budget, cancel: Some(cancel) };
+    let total = budget.or(spec.optimise.budget).map_or(muplace_spec::DEFAULT_BUDGET, |b| b as usize) + muplace_spec::DEFAULT_POLISH_BUDGET;
+    let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} evaluations  best μ_v {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut progress = |record: &muplace_spec::GenerationRecord| {
+        bar.set_position(record.evaluations as u64);
+        bar.set_message(format!("{:.4}", record.best_objective));
+        ControlFlow::Continue(())
+    };
+    let outcome = spec.optimise(&overrides, &mut progress);
+    bar.finish_and_clear();
+    let optimised = outcome.map_err(Failure::from)?;
+    if let Some(out) = &flags.out {
+        output::write_json(out, &optimised.report)?;
+    }
+    if flags.json {
+        output::print_json(&optimised.report)
+    } else {
+        print!("{}", tables::optimisation_table(&spec.file, &optimised.report));
+        Ok(())
+    }
+}

@@ -1,0 +1,157 @@
+//! Human-readable tables of devices, maps and results.
+
+use std::fmt::Write as _;
+
+use muplace_core::{Device, PhantomDevice, RealWorkspace};
+use muplace_spec::{EvaluationReport, OptimisationReport};
+use serde_json::{Value, json};
+
+/// A built-in device as a JSON object.
+pub fn device_json(d: &PhantomDevice, rw: &RealWorkspace) -> Value {
+    let p = d.params();
+    json!({
+        "name": d.name(),
+        "family": "phantom",
+        "l1_mm": p.l1,
+        "l2_mm": p.l2,
+        "theta1_deg": p.theta1_deg,
+        "theta2_deg": p.limits.theta2_deg(),
+        "theta3_min_deg": p.limits.theta3_min_deg(),
+        "theta3_max_deg": p.limits.theta3_max_deg(),
+        "rw_volume_mm3": rw.volume_mm3,
+        "rw_bounds_mm": { "min": rw.bounds_min_mm, "max": rw.bounds_max_mm },
+        "mu_max": rw.mu_max,
+        "mu_max_at_mm": rw.mu_max_at_mm,
+    })
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+fn triple(v: &Value) -> String {
+    let a: Vec<String> = v.as_array().map(|a| a.iter().map(|x| format!("{:.1}", num(x))).collect()).unwrap_or_default();
+    format!("({})", a.join(", "))
+}
+
+/// A device as a readable block.
+pub fn device_table(d: &Value) -> String {
+    let mut s = String::new();
+    let list = |k: &str| d[k].as_array().map(|a| a.iter().map(|x| format!("{:>5}", num(x))).collect::<Vec<_>>().join(" ")).unwrap_or_default();
+    let _ = writeln!(s, "{}", d["name"].as_str().unwrap_or("?"));
+    let _ = writeln!(s, "  links           l1 = {} mm, l2 = {} mm", num(&d["l1_mm"]), num(&d["l2_mm"]));
+    let _ = writeln!(s, "  θ1 range        [{}, {}] deg", num(&d["theta1_deg"][0]), num(&d["theta1_deg"][1]));
+    let _ = writeln!(s, "  θ2 (deg)        {}", list("theta2_deg"));
+    let _ = writeln!(s, "  θ3 min (deg)    {}", list("theta3_min_deg"));
+    let _ = writeln!(s, "  θ3 max (deg)    {}", list("theta3_max_deg"));
+    let _ = writeln!(s, "  RW volume       {:.0} mm³ ({:.3} L)", num(&d["rw_volume_mm3"]), num(&d["rw_volume_mm3"]) * 1e-6);
+    let _ = writeln!(s, "  RW bounding box {} … {} mm", triple(&d["rw_bounds_mm"]["min"]), triple(&d["rw_bounds_mm"]["max"]));
+    let _ = writeln!(s, "  highest μ       {:.4} (inverse-condition) at {} mm", num(&d["mu_max"]), triple(&d["mu_max_at_mm"]));
+    s
+}
+
+/// The RW summary of `muplace map` as JSON.
+pub fn map_json(device: &str, rw: &RealWorkspace) -> Value {
+    json!({
+        "device": device,
+        "index": rw.index.name(),
+        "rw_volume_mm3": rw.volume_mm3,
+        "rw_bounds_mm": { "min": rw.bounds_min_mm, "max": rw.bounds_max_mm },
+        "mu_max": rw.mu_max,
+        "mu_max_at_mm": rw.mu_max_at_mm,
+        "mu_distribution": {
+            "edges_fraction_of_max": (0..=10).map(|k| f64::from(k) / 10.0).collect::<Vec<_>>(),
+            "volume_fraction": rw.mu_deciles,
+        },
+    })
+}
+
+fn bar(fraction: f64, width: usize) -> String {
+    let n = (fraction * width as f64).round().clamp(0.0, width as f64) as usize;
+    "█".repeat(n)
+}
+
+/// The RW summary as a table.
+pub fn map_table(v: &Value) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "real workspace of {} ({})", v["device"].as_str().unwrap_or("?"), v["index"].as_str().unwrap_or("?"));
+    let _ = writeln!(s, "  volume          {:.0} mm³", num(&v["rw_volume_mm3"]));
+    let _ = writeln!(s, "  bounding box    {} … {} mm", triple(&v["rw_bounds_mm"]["min"]), triple(&v["rw_bounds_mm"]["max"]));
+    let _ = writeln!(s, "  highest μ       {:.4} at {} mm", num(&v["mu_max"]), triple(&v["mu_max_at_mm"]));
+    let _ = writeln!(s, "  volume by μ (fraction of the highest μ):");
+    let max = num(&v["mu_max"]);
+    if let Some(fractions) = v["mu_distribution"]["volume_fraction"].as_array() {
+        for (k, f) in fractions.iter().enumerate() {
+            let (a, b) = (max * k as f64 / 10.0, max * (k + 1) as f64 / 10.0);
+            let _ = writeln!(s, "    {a:>7.4} – {b:<7.4} {:>6.2} %  {}", num(f) * 100.0, bar(num(f), 40));
+        }
+    }
+    s
+}
+
+fn evaluation_block(s: &mut String, r: &EvaluationReport) {
+    let [x, y, z] = r.placement.position_mm;
+    let [w, i, j, k] = r.placement.quaternion_wxyz;
+    let _ = writeln!(s, "  device          {} ({}, unreachable = {})", r.device, r.index, r.unreachable);
+    let _ = writeln!(s, "  sampling        {} mm cells, {} samples, {:.0} mm³", r.resolution_mm, r.samples, r.volume_mm3);
+    let _ = writeln!(s, "  placement       CG at ({x:.2}, {y:.2}, {z:.2}) mm, quaternion wxyz ({w:.4}, {i:.4}, {j:.4}, {k:.4})");
+    let _ = writeln!(s, "  μ_v             {:.4} ± {:.4}", r.mu_v, r.mu_v_error);
+    let _ = writeln!(s, "  reachable       {:.2} % of the EW", r.reachable_fraction * 100.0);
+    let _ = writeln!(s, "  μ min/p05/p50   {:.4} / {:.4} / {:.4}", r.mu_min, r.mu_p05, r.mu_p50);
+    if r.parts.len() > 1 || r.parts.first().is_some_and(|p| p.name != "ew") {
+        let _ = writeln!(s, "  part                      μ_v   reachable      volume");
+        for p in &r.parts {
+            let _ = writeln!(s, "    {:<20} {:>7.4} {:>9.2} % {:>10.0} mm³", p.name, p.mu_v, p.reachable_fraction * 100.0, p.volume_mm3);
+        }
+    }
+    let _ = writeln!(s, "  histogram (fraction of V_T by μ):");
+    for (k, f) in r.histogram.volume_fraction.iter().enumerate() {
+        let (a, b) = (r.histogram.edges[k], r.histogram.edges[k + 1]);
+        let _ = writeln!(s, "    {a:>6.3} – {b:<6.3} {:>6.2} %  {}", f * 100.0, bar(*f, 40));
+    }
+}
+
+/// `muplace evaluate`'s table.
+pub fn evaluation_table(file: &str, r: &EvaluationReport) -> String {
+    let mut s = format!("muplace evaluate — {file}\n");
+    evaluation_block(&mut s, r);
+    s
+}
+
+/// `muplace optimise`'s table: the best placement beside the spec's own, robustness and the `[placement]`.
+pub fn optimisation_table(file: &str, r: &OptimisationReport) -> String {
+    let mut s = format!("muplace optimise — {file}\n");
+    let o = &r.optimiser;
+    let _ = writeln!(
+        s,
+        "  search          {}: {} evaluations, {} restarts, {:.2} s, seed {}{}",
+        o.method,
+        o.evaluations,
+        o.restarts,
+        o.seconds,
+        o.seed,
+        if o.converged { "" } else { " (stopped before converging)" }
+    );
+    let _ = writeln!(s, "  feasible        {}", if r.feasible { "yes" } else { "NO: no placement reaches the required fraction of the EW" });
+    let _ = writeln!(s, "\n  best placement");
+    evaluation_block(&mut s, &r.best);
+    if let Some(b) = &r.baseline {
+        let _ = writeln!(s, "\n  the spec's own [placement] (baseline)");
+        let _ = writeln!(s, "                  optimised   baseline");
+        let _ = writeln!(s, "  μ_v             {:>9.4}  {:>9.4}", r.best.mu_v, b.mu_v);
+        let _ = writeln!(s, "  reachable       {:>8.2} %  {:>8.2} %", r.best.reachable_fraction * 100.0, b.reachable_fraction * 100.0);
+        for (p, q) in r.best.parts.iter().zip(&b.parts) {
+            let _ = writeln!(s, "  {:<15} {:>9.4}  {:>9.4}", p.name, p.mu_v, q.mu_v);
+        }
+    }
+    let _ = writeln!(s, "\n  robustness: μ_v drop when the optimum is moved");
+    for pair in r.sensitivity.chunks(2) {
+        let text: Vec<String> = pair.iter().map(|p| format!("{:+} {}: {:+.4}", p.step, p.unit, -p.drop)).collect();
+        let _ = writeln!(s, "    {:<3} {}", pair[0].axis, text.join("   "));
+    }
+    let _ = writeln!(s, "\n  paste into the spec:\n");
+    for line in r.best.placement.to_toml().lines() {
+        let _ = writeln!(s, "    {line}");
+    }
+    s
+}
