@@ -175,7 +175,12 @@ fn map(json: bool, spec: Option<&Path>, index: ManipulabilityIndex, spacing: f64
     };
     let rw = RealWorkspace::analyse(device.as_ref(), &frame, index, spacing);
     let value = tables::map_json(device.name(), &rw);
-    if json { output::print_json(&value) } else { print!("{}", tables::map_table(&value)); Ok(()) }
+    if json {
+        output::print_json(&value)
+    } else {
+        print!("{}", tables::map_table(&value));
+        Ok(())
+    }
 }
 
 fn evaluate(path: &Path, flags: &EvaluateFlags) -> Result<(), Failure> {
@@ -195,7 +200,9 @@ fn evaluate(path: &Path, flags: &EvaluateFlags) -> Result<(), Failure> {
 fn optimise(path: Option<&Path>, flags: &EvaluateFlags, seed: Option<u64>, budget: Option<u64>) -> Result<(), Failure> {
     let spec = match path {
         Some(path) => load(path)?,
-        None => Spec::from_toml(muplace::BUILTIN_SHOULDER, "<built-in shoulder>", Path::new(".")).map_err(Failure::from)?,
+        None => {
+            Spec::from_toml(muplace::BUILTIN_SHOULDER, "<built-in shoulder>", Path::new(".")).map_err(Failure::from)?
+        }
     };
     let cancel = Arc::new(AtomicBool::new(false));
     let flag = cancel.clone();
@@ -206,11 +213,15 @@ fn optimise(path: Option<&Path>, flags: &EvaluateFlags, seed: Option<u64>, budge
         }
     });
     let overrides = OptimiseOverrides { evaluate: flags.overrides(), seed, budget, cancel: Some(cancel) };
-    let total = budget.or(spec.optimise.budget).map_or(muplace_spec::DEFAULT_BUDGET, |b| b as usize) + muplace_spec::DEFAULT_POLISH_BUDGET;
+    let total = budget.or(spec.optimise.budget).map_or(muplace_spec::DEFAULT_BUDGET, |b| b as usize)
+        + muplace_spec::DEFAULT_REFINE_BUDGET
+        + muplace_spec::DEFAULT_POLISH_BUDGET;
     let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} evaluations  best μ_v {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} evaluations  best μ_v {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut progress = |record: &muplace_spec::GenerationRecord| {
         bar.set_position(record.evaluations as u64);

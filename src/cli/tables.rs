@@ -37,16 +37,31 @@ fn triple(v: &Value) -> String {
 /// A device as a readable block.
 pub fn device_table(d: &Value) -> String {
     let mut s = String::new();
-    let list = |k: &str| d[k].as_array().map(|a| a.iter().map(|x| format!("{:>5}", num(x))).collect::<Vec<_>>().join(" ")).unwrap_or_default();
+    let list = |k: &str| {
+        d[k].as_array()
+            .map(|a| a.iter().map(|x| format!("{:>5}", num(x))).collect::<Vec<_>>().join(" "))
+            .unwrap_or_default()
+    };
     let _ = writeln!(s, "{}", d["name"].as_str().unwrap_or("?"));
     let _ = writeln!(s, "  links           l1 = {} mm, l2 = {} mm", num(&d["l1_mm"]), num(&d["l2_mm"]));
     let _ = writeln!(s, "  θ1 range        [{}, {}] deg", num(&d["theta1_deg"][0]), num(&d["theta1_deg"][1]));
     let _ = writeln!(s, "  θ2 (deg)        {}", list("theta2_deg"));
     let _ = writeln!(s, "  θ3 min (deg)    {}", list("theta3_min_deg"));
     let _ = writeln!(s, "  θ3 max (deg)    {}", list("theta3_max_deg"));
-    let _ = writeln!(s, "  RW volume       {:.0} mm³ ({:.3} L)", num(&d["rw_volume_mm3"]), num(&d["rw_volume_mm3"]) * 1e-6);
-    let _ = writeln!(s, "  RW bounding box {} … {} mm", triple(&d["rw_bounds_mm"]["min"]), triple(&d["rw_bounds_mm"]["max"]));
-    let _ = writeln!(s, "  highest μ       {:.4} (inverse-condition) at {} mm", num(&d["mu_max"]), triple(&d["mu_max_at_mm"]));
+    let _ =
+        writeln!(s, "  RW volume       {:.0} mm³ ({:.3} L)", num(&d["rw_volume_mm3"]), num(&d["rw_volume_mm3"]) * 1e-6);
+    let _ = writeln!(
+        s,
+        "  RW bounding box {} … {} mm",
+        triple(&d["rw_bounds_mm"]["min"]),
+        triple(&d["rw_bounds_mm"]["max"])
+    );
+    let _ = writeln!(
+        s,
+        "  highest μ       {:.4} (inverse-condition) at {} mm",
+        num(&d["mu_max"]),
+        triple(&d["mu_max_at_mm"])
+    );
     s
 }
 
@@ -74,9 +89,19 @@ fn bar(fraction: f64, width: usize) -> String {
 /// The RW summary as a table.
 pub fn map_table(v: &Value) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "real workspace of {} ({})", v["device"].as_str().unwrap_or("?"), v["index"].as_str().unwrap_or("?"));
+    let _ = writeln!(
+        s,
+        "real workspace of {} ({})",
+        v["device"].as_str().unwrap_or("?"),
+        v["index"].as_str().unwrap_or("?")
+    );
     let _ = writeln!(s, "  volume          {:.0} mm³", num(&v["rw_volume_mm3"]));
-    let _ = writeln!(s, "  bounding box    {} … {} mm", triple(&v["rw_bounds_mm"]["min"]), triple(&v["rw_bounds_mm"]["max"]));
+    let _ = writeln!(
+        s,
+        "  bounding box    {} … {} mm",
+        triple(&v["rw_bounds_mm"]["min"]),
+        triple(&v["rw_bounds_mm"]["max"])
+    );
     let _ = writeln!(s, "  highest μ       {:.4} at {} mm", num(&v["mu_max"]), triple(&v["mu_max_at_mm"]));
     let _ = writeln!(s, "  volume by μ (fraction of the highest μ):");
     let max = num(&v["mu_max"]);
@@ -93,15 +118,26 @@ fn evaluation_block(s: &mut String, r: &EvaluationReport) {
     let [x, y, z] = r.placement.position_mm;
     let [w, i, j, k] = r.placement.quaternion_wxyz;
     let _ = writeln!(s, "  device          {} ({}, unreachable = {})", r.device, r.index, r.unreachable);
-    let _ = writeln!(s, "  sampling        {} mm cells, {} samples, {:.0} mm³", r.resolution_mm, r.samples, r.volume_mm3);
-    let _ = writeln!(s, "  placement       CG at ({x:.2}, {y:.2}, {z:.2}) mm, quaternion wxyz ({w:.4}, {i:.4}, {j:.4}, {k:.4})");
+    let _ =
+        writeln!(s, "  sampling        {} mm cells, {} samples, {:.0} mm³", r.resolution_mm, r.samples, r.volume_mm3);
+    let _ = writeln!(
+        s,
+        "  placement       CG at ({x:.2}, {y:.2}, {z:.2}) mm, quaternion wxyz ({w:.4}, {i:.4}, {j:.4}, {k:.4})"
+    );
     let _ = writeln!(s, "  μ_v             {:.4} ± {:.4}", r.mu_v, r.mu_v_error);
     let _ = writeln!(s, "  reachable       {:.2} % of the EW", r.reachable_fraction * 100.0);
     let _ = writeln!(s, "  μ min/p05/p50   {:.4} / {:.4} / {:.4}", r.mu_min, r.mu_p05, r.mu_p50);
     if r.parts.len() > 1 || r.parts.first().is_some_and(|p| p.name != "ew") {
         let _ = writeln!(s, "  part                      μ_v   reachable      volume");
         for p in &r.parts {
-            let _ = writeln!(s, "    {:<20} {:>7.4} {:>9.2} % {:>10.0} mm³", p.name, p.mu_v, p.reachable_fraction * 100.0, p.volume_mm3);
+            let _ = writeln!(
+                s,
+                "    {:<20} {:>7.4} {:>9.2} % {:>10.0} mm³",
+                p.name,
+                p.mu_v,
+                p.reachable_fraction * 100.0,
+                p.volume_mm3
+            );
         }
     }
     let _ = writeln!(s, "  histogram (fraction of V_T by μ):");
@@ -132,14 +168,23 @@ pub fn optimisation_table(file: &str, r: &OptimisationReport) -> String {
         o.seed,
         if o.converged { "" } else { " (stopped before converging)" }
     );
-    let _ = writeln!(s, "  feasible        {}", if r.feasible { "yes" } else { "NO: no placement reaches the required fraction of the EW" });
+    let _ = writeln!(
+        s,
+        "  feasible        {}",
+        if r.feasible { "yes" } else { "NO: no placement reaches the required fraction of the EW" }
+    );
     let _ = writeln!(s, "\n  best placement");
     evaluation_block(&mut s, &r.best);
     if let Some(b) = &r.baseline {
         let _ = writeln!(s, "\n  the spec's own [placement] (baseline)");
         let _ = writeln!(s, "                  optimised   baseline");
         let _ = writeln!(s, "  μ_v             {:>9.4}  {:>9.4}", r.best.mu_v, b.mu_v);
-        let _ = writeln!(s, "  reachable       {:>8.2} %  {:>8.2} %", r.best.reachable_fraction * 100.0, b.reachable_fraction * 100.0);
+        let _ = writeln!(
+            s,
+            "  reachable       {:>8.2} %  {:>8.2} %",
+            r.best.reachable_fraction * 100.0,
+            b.reachable_fraction * 100.0
+        );
         for (p, q) in r.best.parts.iter().zip(&b.parts) {
             let _ = writeln!(s, "  {:<15} {:>9.4}  {:>9.4}", p.name, p.mu_v, q.mu_v);
         }

@@ -125,8 +125,13 @@ impl PhantomDevice {
     fn build(params: PhantomParams) -> Self {
         let theta1 = (params.theta1_deg[0].to_radians(), params.theta1_deg[1].to_radians());
         let sector = [theta1.0.sin_cos(), theta1.1.sin_cos()];
-        let mut device =
-            Self { params, theta1, sector, bounds: (Point::origin(), Point::origin()), reach: std::sync::Arc::default() };
+        let mut device = Self {
+            params,
+            theta1,
+            sector,
+            bounds: (Point::origin(), Point::origin()),
+            reach: std::sync::Arc::default(),
+        };
         device.bounds = device.compute_bounds();
         device
     }
@@ -325,7 +330,8 @@ impl Device for PhantomDevice {
     }
 
     fn reachable(&self, point: &Point) -> bool {
-        self.yaw_reachable(point.x, point.z) && self.planar_reachable((point.x * point.x + point.z * point.z).sqrt(), point.y)
+        self.yaw_reachable(point.x, point.z)
+            && self.planar_reachable((point.x * point.x + point.z * point.z).sqrt(), point.y)
     }
 
     fn singular_values(&self, joints: &JointAngles) -> [f64; 3] {
@@ -347,7 +353,8 @@ impl Device for PhantomDevice {
     fn manipulability(&self, point: &Point, index: ManipulabilityIndex) -> (Option<f64>, bool) {
         let h_sq = point.x * point.x + point.z * point.z;
         let h = h_sq.sqrt();
-        let value = self.closed_form_singular_values(h, h_sq + point.y * point.y).map(|sv| index.from_singular_values(sv));
+        let value =
+            self.closed_form_singular_values(h, h_sq + point.y * point.y).map(|sv| index.from_singular_values(sv));
         let reachable = value.is_some() && self.yaw_reachable(point.x, point.z) && self.planar_reachable(h, point.y);
         (value, reachable)
     }

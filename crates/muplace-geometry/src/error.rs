@@ -37,9 +37,7 @@ pub enum GeometryError {
         value: f64,
     },
     /// A rotation axis of zero length.
-    #[error(
-        "a rotation axis must not be the zero vector; use \"x\", \"y\", \"z\" or a non-zero [ax, ay, az]"
-    )]
+    #[error("a rotation axis must not be the zero vector; use \"x\", \"y\", \"z\" or a non-zero [ax, ay, az]")]
     ZeroAxis,
     /// The EW has no `add` part.
     #[error("the effective workspace has no part with mode = \"add\"; add at least one [[part]]")]
@@ -69,9 +67,7 @@ pub enum GeometryError {
         suggested_mm: f64,
     },
     /// Too many named sub-workspaces.
-    #[error(
-        "the effective workspace has {count} named parts; at most {max} distinct names are supported"
-    )]
+    #[error("the effective workspace has {count} named parts; at most {max} distinct names are supported")]
     TooManyNames {
         /// Names found.
         count: usize,

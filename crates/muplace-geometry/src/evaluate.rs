@@ -116,38 +116,17 @@ pub fn score(
     } else {
         (0..chunks)
             .into_par_iter()
-            .map(|c| {
-                chunk_sum(
-                    sampled,
-                    field,
-                    placement,
-                    options,
-                    c * CHUNK..((c + 1) * CHUNK).min(n),
-                )
-            })
+            .map(|c| chunk_sum(sampled, field, placement, options, c * CHUNK..((c + 1) * CHUNK).min(n)))
             .collect()
     };
-    let (sum, reachable) = partial
-        .iter()
-        .fold((0.0, 0u64), |(s, r), (a, b)| (s + a, r + b));
-    let reachable_fraction = if n == 0 {
-        0.0
-    } else {
-        reachable as f64 / n as f64
-    };
+    let (sum, reachable) = partial.iter().fold((0.0, 0u64), |(s, r), (a, b)| (s + a, r + b));
+    let reachable_fraction = if n == 0 { 0.0 } else { reachable as f64 / n as f64 };
     let denominator = match options.unreachable {
         Unreachable::Zero => n as u64,
         Unreachable::Exclude => reachable,
     };
-    let mu_v = if denominator == 0 {
-        0.0
-    } else {
-        sum / denominator as f64
-    };
-    Score {
-        mu_v,
-        reachable_fraction,
-    }
+    let mu_v = if denominator == 0 { 0.0 } else { sum / denominator as f64 };
+    Score { mu_v, reachable_fraction }
 }
 
 /// μ_v of one named sub-workspace.
@@ -210,14 +189,7 @@ pub fn sample_values(
         .with_min_len(CHUNK)
         .map(|i| {
             let at = field.at(&placement.apply(&sampled.relative(i)));
-            (
-                if at.mu.is_finite() {
-                    options.banded(at.mu)
-                } else {
-                    f64::NAN
-                },
-                at.reachable,
-            )
+            (if at.mu.is_finite() { options.banded(at.mu) } else { f64::NAN }, at.reachable)
         })
         .collect()
 }
@@ -243,31 +215,25 @@ pub fn evaluate(
 ) -> Evaluation {
     let values = sample_values(sampled, field, placement, options);
     let fine = score(sampled, field, placement, options);
-    let mu_v_error = sampled.coarse().map_or(0.0, |coarse| {
-        (score(coarse, field, placement, options).mu_v - fine.mu_v).abs()
-    });
+    let mu_v_error =
+        sampled.coarse().map_or(0.0, |coarse| (score(coarse, field, placement, options).mu_v - fine.mu_v).abs());
     let population = |members: &dyn Fn(usize) -> bool| -> Vec<f64> {
         values
             .iter()
             .enumerate()
             .filter(|(i, _)| members(*i))
-            .filter_map(
-                |(_, &(mu, reachable))| match (reachable, options.unreachable) {
-                    (true, _) => Some(mu),
-                    (false, Unreachable::Zero) => Some(0.0),
-                    (false, Unreachable::Exclude) => None,
-                },
-            )
+            .filter_map(|(_, &(mu, reachable))| match (reachable, options.unreachable) {
+                (true, _) => Some(mu),
+                (false, Unreachable::Zero) => Some(0.0),
+                (false, Unreachable::Exclude) => None,
+            })
             .collect()
     };
     let mut all = population(&|_| true);
     let top = if field.index() == ManipulabilityIndex::InverseCondition {
         1.0
     } else {
-        all.iter()
-            .copied()
-            .fold(0.0, f64::max)
-            .max(f64::MIN_POSITIVE)
+        all.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE)
     };
     let edges: Vec<f64> = (0..=10).map(|k| top * f64::from(k) / 10.0).collect();
     let mut volume_fraction = vec![0.0; 10];
@@ -288,29 +254,19 @@ pub fn evaluate(
         .iter()
         .enumerate()
         .filter_map(|(k, name)| {
-            let members: Vec<usize> = (0..sampled.len())
-                .filter(|&i| sampled.in_name(i, k))
-                .collect();
+            let members: Vec<usize> = (0..sampled.len()).filter(|&i| sampled.in_name(i, k)).collect();
             if members.is_empty() {
                 return None;
             }
             let reachable = members.iter().filter(|&&i| values[i].1).count();
-            let sum: f64 = members
-                .iter()
-                .filter(|&&i| values[i].1)
-                .map(|&i| values[i].0)
-                .sum();
+            let sum: f64 = members.iter().filter(|&&i| values[i].1).map(|&i| values[i].0).sum();
             let denominator = match options.unreachable {
                 Unreachable::Zero => members.len(),
                 Unreachable::Exclude => reachable,
             };
             Some(PartEvaluation {
                 name: name.clone(),
-                mu_v: if denominator == 0 {
-                    0.0
-                } else {
-                    sum / denominator as f64
-                },
+                mu_v: if denominator == 0 { 0.0 } else { sum / denominator as f64 },
                 reachable_fraction: reachable as f64 / members.len() as f64,
                 volume_mm3: members.len() as f64 * cell,
             })
@@ -326,9 +282,6 @@ pub fn evaluate(
         mu_p05,
         mu_p50,
         parts,
-        histogram: Histogram {
-            edges,
-            volume_fraction,
-        },
+        histogram: Histogram { edges, volume_fraction },
     }
 }

@@ -32,8 +32,7 @@ mod workspace;
 
 pub use error::GeometryError;
 pub use evaluate::{
-    Evaluation, EvaluationOptions, Histogram, PartEvaluation, Score, Unreachable, evaluate,
-    sample_values, score,
+    Evaluation, EvaluationOptions, Histogram, PartEvaluation, Score, Unreachable, evaluate, sample_values, score,
 };
 pub use mesh::{MeshSolid, load_mesh};
 pub use placement::{Placement, Turn, rotation_from_turns};

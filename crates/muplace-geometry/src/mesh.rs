@@ -36,31 +36,18 @@ impl MeshSolid {
     ///
     /// # Errors
     /// [`GeometryError::MeshNotClosed`] naming the failed check, [`GeometryError::MeshFormat`] for bad numbers.
-    pub fn new(
-        vertices: Vec<[f64; 3]>,
-        triangles: Vec<[usize; 3]>,
-        path: &Path,
-    ) -> Result<Self, GeometryError> {
-        let not_closed = |check: String| GeometryError::MeshNotClosed {
-            path: path.to_path_buf(),
-            check,
-        };
+    pub fn new(vertices: Vec<[f64; 3]>, triangles: Vec<[usize; 3]>, path: &Path) -> Result<Self, GeometryError> {
+        let not_closed = |check: String| GeometryError::MeshNotClosed { path: path.to_path_buf(), check };
         if let Some(v) = vertices.iter().find(|v| v.iter().any(|c| !c.is_finite())) {
             return Err(GeometryError::MeshFormat {
                 path: path.to_path_buf(),
                 reason: format!("vertex {v:?} is not finite"),
             });
         }
-        if let Some(t) = triangles
-            .iter()
-            .find(|t| t.iter().any(|&i| i >= vertices.len()))
-        {
+        if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i >= vertices.len())) {
             return Err(GeometryError::MeshFormat {
                 path: path.to_path_buf(),
-                reason: format!(
-                    "triangle {t:?} refers to a vertex past the last one ({})",
-                    vertices.len()
-                ),
+                reason: format!("triangle {t:?} refers to a vertex past the last one ({})", vertices.len()),
             });
         }
         // Merge vertices that share a position exactly (STL stores every triangle's corners separately).
@@ -82,9 +69,7 @@ impl MeshSolid {
             .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
             .collect();
         if faces.is_empty() {
-            return Err(not_closed(
-                "it has no (non-degenerate) triangles".to_owned(),
-            ));
+            return Err(not_closed("it has no (non-degenerate) triangles".to_owned()));
         }
         let mut directed: HashMap<(u32, u32), usize> = HashMap::new();
         for t in &faces {
@@ -132,21 +117,11 @@ impl MeshSolid {
             lo = lo.inf(&Point::from(*v));
             hi = hi.sup(&Point::from(*v));
         }
-        let points = unique
-            .iter()
-            .map(|v| PVector::new(v[0], v[1], v[2]))
-            .collect();
+        let points = unique.iter().map(|v| PVector::new(v[0], v[1], v[2])).collect();
         let mesh = TriMesh::with_flags(points, faces, TriMeshFlags::ORIENTED).map_err(|e| {
-            GeometryError::MeshFormat {
-                path: path.to_path_buf(),
-                reason: format!("parry rejected the mesh: {e}"),
-            }
+            GeometryError::MeshFormat { path: path.to_path_buf(), reason: format!("parry rejected the mesh: {e}") }
         })?;
-        Ok(Self {
-            mesh,
-            bounds: (lo, hi),
-            volume: signed_volume.abs(),
-        })
+        Ok(Self { mesh, bounds: (lo, hi), volume: signed_volume.abs() })
     }
 
     /// Whether a point of the mesh frame lies inside.
@@ -187,75 +162,42 @@ impl MeshSolid {
 /// [`GeometryError::NotPositive`] for a bad scale.
 pub fn load_mesh(path: &Path, scale: f64) -> Result<MeshSolid, GeometryError> {
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(GeometryError::NotPositive {
-            key: "scale",
-            value: scale,
-        });
+        return Err(GeometryError::NotPositive { key: "scale", value: scale });
     }
-    let bytes = std::fs::read(path).map_err(|source| GeometryError::MeshIo {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let format_error = |reason: String| GeometryError::MeshFormat {
-        path: path.to_path_buf(),
-        reason,
-    };
+    let bytes = std::fs::read(path).map_err(|source| GeometryError::MeshIo { path: path.to_path_buf(), source })?;
+    let format_error = |reason: String| GeometryError::MeshFormat { path: path.to_path_buf(), reason };
     if bytes.is_empty() {
         return Err(format_error("the file is empty".to_owned()));
     }
-    let extension = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let (vertices, triangles) = match extension.as_deref() {
         Some("stl") => {
-            let mesh = stl_io::read_stl(&mut Cursor::new(&bytes)).map_err(|e| {
-                format_error(format!("not a valid STL file (binary or ASCII): {e}"))
-            })?;
-            let vertices = mesh
-                .vertices
-                .iter()
-                .map(|v| v.0.map(|c| f64::from(c) * scale))
-                .collect();
+            let mesh = stl_io::read_stl(&mut Cursor::new(&bytes))
+                .map_err(|e| format_error(format!("not a valid STL file (binary or ASCII): {e}")))?;
+            let vertices = mesh.vertices.iter().map(|v| v.0.map(|c| f64::from(c) * scale)).collect();
             let triangles = mesh.faces.iter().map(|f| f.vertices).collect();
             (vertices, triangles)
         }
         Some("obj") => {
-            let options = tobj::LoadOptions {
-                triangulate: true,
-                single_index: true,
-                ..Default::default()
-            };
-            let (models, _) = tobj::load_obj_buf(&mut Cursor::new(&bytes), &options, |_| {
-                Err(tobj::LoadError::OpenFileFailed)
-            })
-            .map_err(|e| format_error(format!("not a valid OBJ file: {e}")))?;
+            let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+            let (models, _) =
+                tobj::load_obj_buf(&mut Cursor::new(&bytes), &options, |_| Err(tobj::LoadError::OpenFileFailed))
+                    .map_err(|e| format_error(format!("not a valid OBJ file: {e}")))?;
             let mut vertices: Vec<[f64; 3]> = Vec::new();
             let mut triangles = Vec::new();
             for model in &models {
                 let base = vertices.len();
                 vertices.extend(
-                    model
-                        .mesh
-                        .positions
-                        .chunks_exact(3)
-                        .map(|c| [c[0], c[1], c[2]].map(|v| f64::from(v) * scale)),
+                    model.mesh.positions.chunks_exact(3).map(|c| [c[0], c[1], c[2]].map(|v| f64::from(v) * scale)),
                 );
-                triangles.extend(
-                    model
-                        .mesh
-                        .indices
-                        .chunks_exact(3)
-                        .map(|t| [0, 1, 2].map(|k| base + t[k] as usize)),
-                );
+                triangles.extend(model.mesh.indices.chunks_exact(3).map(|t| [0, 1, 2].map(|k| base + t[k] as usize)));
             }
             (vertices, triangles)
         }
         _ => {
             return Err(format_error(format!(
                 "unknown mesh format `{}`; use a .stl (binary or ASCII) or .obj file",
-                path.extension()
-                    .map_or(String::new(), |e| e.to_string_lossy().into_owned())
+                path.extension().map_or(String::new(), |e| e.to_string_lossy().into_owned())
             )));
         }
     };

@@ -30,16 +30,10 @@ pub fn rotation_from_turns(turns: &[Turn]) -> Result<UnitQuaternion<f64>, Geomet
     let mut rotation = UnitQuaternion::identity();
     for turn in turns {
         if !turn.deg.is_finite() {
-            return Err(GeometryError::NotFinite {
-                key: "deg",
-                value: turn.deg,
-            });
+            return Err(GeometryError::NotFinite { key: "deg", value: turn.deg });
         }
         if let Some(bad) = turn.axis.iter().find(|a| !a.is_finite()) {
-            return Err(GeometryError::NotFinite {
-                key: "axis",
-                value: *bad,
-            });
+            return Err(GeometryError::NotFinite { key: "axis", value: *bad });
         }
         let axis = Unit::try_new(Vector::from(turn.axis), 1e-12).ok_or(GeometryError::ZeroAxis)?;
         rotation = UnitQuaternion::from_axis_angle(&axis, turn.deg.to_radians()) * rotation;
@@ -67,10 +61,7 @@ impl Placement {
     /// ```
     #[must_use]
     pub fn new(position_mm: [f64; 3], rotation: UnitQuaternion<f64>) -> Self {
-        Self {
-            position: Point::from(position_mm),
-            rotation,
-        }
+        Self { position: Point::from(position_mm), rotation }
     }
 
     /// A placement from a CG position (mm) and a rotation vector (axis × angle, degrees): the optimiser's
@@ -106,11 +97,7 @@ impl Placement {
     pub fn rotation_matrix(&self) -> [[f64; 3]; 3] {
         let m: Rotation3<f64> = self.rotation.to_rotation_matrix();
         let m = m.matrix();
-        [
-            [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
-            [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
-            [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
-        ]
+        [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]]
     }
 
     /// The rotation vector (axis × angle), degrees.

@@ -28,13 +28,7 @@ pub struct SampledWorkspace {
 
 fn refuse(resolution_mm: f64, what: &'static str, needed: u64, cap: u64) -> GeometryError {
     let suggested_mm = resolution_mm * (needed as f64 / cap as f64).cbrt() * 1.01;
-    GeometryError::TooManySamples {
-        resolution_mm,
-        what,
-        needed,
-        cap,
-        suggested_mm,
-    }
+    GeometryError::TooManySamples { resolution_mm, what, needed, cap, suggested_mm }
 }
 
 impl SampledWorkspace {
@@ -64,10 +58,7 @@ impl SampledWorkspace {
     /// As [`SampledWorkspace::new`].
     pub fn sample(ew: &EffectiveWorkspace, resolution_mm: f64) -> Result<Self, GeometryError> {
         if !(resolution_mm.is_finite() && resolution_mm > 0.0) {
-            return Err(GeometryError::NotPositive {
-                key: "resolution",
-                value: resolution_mm,
-            });
+            return Err(GeometryError::NotPositive { key: "resolution", value: resolution_mm });
         }
         let h = resolution_mm;
         let (lo, hi) = ew.bounds();
@@ -91,8 +82,7 @@ impl SampledWorkspace {
                 let mut inside = Vec::new();
                 for j in 0..ny {
                     for i in 0..nx {
-                        let p =
-                            start + Vector::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * h;
+                        let p = start + Vector::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * h;
                         let mask = ew.membership(&p);
                         if mask != 0 {
                             inside.push((p, mask));
@@ -112,18 +102,12 @@ impl SampledWorkspace {
         // The centroid of the sampled solid, summed slab by slab in order (deterministic).
         let sum = slabs
             .iter()
-            .map(|slab| {
-                slab.iter()
-                    .fold(Vector::zeros(), |acc, (p, _)| acc + p.coords)
-            })
+            .map(|slab| slab.iter().fold(Vector::zeros(), |acc, (p, _)| acc + p.coords))
             .fold(Vector::zeros(), |acc, s| acc + s);
         let centroid = Point::from(sum / count as f64);
         let multi_name = ew.all_names().len() > 1;
-        let (mut xs, mut ys, mut zs) = (
-            Vec::with_capacity(count),
-            Vec::with_capacity(count),
-            Vec::with_capacity(count),
-        );
+        let (mut xs, mut ys, mut zs) =
+            (Vec::with_capacity(count), Vec::with_capacity(count), Vec::with_capacity(count));
         let mut membership = Vec::with_capacity(if multi_name { count } else { 0 });
         for (p, mask) in slabs.into_iter().flatten() {
             xs.push(p.x - centroid.x);
@@ -133,16 +117,7 @@ impl SampledWorkspace {
                 membership.push(mask);
             }
         }
-        Ok(Self {
-            resolution: h,
-            xs,
-            ys,
-            zs,
-            membership,
-            names: ew.all_names().to_vec(),
-            centroid,
-            coarse: None,
-        })
+        Ok(Self { resolution: h, xs, ys, zs, membership, names: ew.all_names().to_vec(), centroid, coarse: None })
     }
 
     /// The number of samples.
@@ -197,9 +172,7 @@ impl SampledWorkspace {
     /// The samples relative to the CG, EW axes, mm, as `[x, y, z]` rows.
     #[must_use]
     pub fn relative_points(&self) -> Vec<[f64; 3]> {
-        (0..self.len())
-            .map(|i| [self.xs[i], self.ys[i], self.zs[i]])
-            .collect()
+        (0..self.len()).map(|i| [self.xs[i], self.ys[i], self.zs[i]]).collect()
     }
 
     /// Whether sample `i` belongs to the internal name `name`.

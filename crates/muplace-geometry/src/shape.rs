@@ -38,11 +38,7 @@ pub enum Shape {
 }
 
 fn positive(key: &'static str, value: f64) -> Result<f64, GeometryError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(GeometryError::NotPositive { key, value })
-    }
+    if value.is_finite() && value > 0.0 { Ok(value) } else { Err(GeometryError::NotPositive { key, value }) }
 }
 
 impl Shape {
@@ -86,10 +82,7 @@ impl Shape {
     /// # Errors
     /// [`GeometryError::NotPositive`] for a bad radius or height.
     pub fn cylinder(radius: f64, height: f64) -> Result<Self, GeometryError> {
-        Ok(Self::Cylinder(Cylinder::new(
-            positive("height", height)? / 2.0,
-            positive("radius", radius)?,
-        )))
+        Ok(Self::Cylinder(Cylinder::new(positive("height", height)? / 2.0, positive("radius", radius)?)))
     }
 
     /// A cone along Y, apex up.
@@ -101,10 +94,7 @@ impl Shape {
     /// # Errors
     /// [`GeometryError::NotPositive`] for a bad radius or height.
     pub fn cone(radius: f64, height: f64) -> Result<Self, GeometryError> {
-        Ok(Self::Cone(Cone::new(
-            positive("height", height)? / 2.0,
-            positive("radius", radius)?,
-        )))
+        Ok(Self::Cone(Cone::new(positive("height", height)? / 2.0, positive("radius", radius)?)))
     }
 
     /// A capsule along Y: a cylinder of `height` with hemispherical ends of `radius`.
@@ -116,10 +106,7 @@ impl Shape {
     /// # Errors
     /// [`GeometryError::NotPositive`] for a bad radius or height.
     pub fn capsule(radius: f64, height: f64) -> Result<Self, GeometryError> {
-        Ok(Self::Capsule(Capsule::new_y(
-            positive("height", height)? / 2.0,
-            positive("radius", radius)?,
-        )))
+        Ok(Self::Capsule(Capsule::new_y(positive("height", height)? / 2.0, positive("radius", radius)?)))
     }
 
     /// An annular sector about Y, symmetric about +Z, with opening `angle_deg` ∈ (0°, 360°].
@@ -139,17 +126,11 @@ impl Shape {
         angle_deg: f64,
     ) -> Result<Self, GeometryError> {
         if !(inner_radius.is_finite() && inner_radius >= 0.0) {
-            return Err(GeometryError::NotFinite {
-                key: "inner_radius",
-                value: inner_radius,
-            });
+            return Err(GeometryError::NotFinite { key: "inner_radius", value: inner_radius });
         }
         let outer_radius = positive("outer_radius", outer_radius)?;
         if inner_radius >= outer_radius {
-            return Err(GeometryError::InnerNotBelowOuter {
-                inner: inner_radius,
-                outer: outer_radius,
-            });
+            return Err(GeometryError::InnerNotBelowOuter { inner: inner_radius, outer: outer_radius });
         }
         if !(angle_deg.is_finite() && angle_deg > 0.0 && angle_deg <= 360.0) {
             return Err(GeometryError::AngleOutOfRange { value: angle_deg });
@@ -173,12 +154,7 @@ impl Shape {
             Self::Cylinder(s) => s.contains_local_point(q),
             Self::Cone(s) => s.contains_local_point(q),
             Self::Capsule(s) => s.contains_local_point(q),
-            Self::PipeSector {
-                inner_radius,
-                outer_radius,
-                height,
-                angle,
-            } => {
+            Self::PipeSector { inner_radius, outer_radius, height, angle } => {
                 // Analytic: parry has no annular sector. Radius about Y, height, and the polar angle measured
                 // from +Z (atan2(x, z)) within ±angle/2.
                 let r_sq = p.x * p.x + p.z * p.z;
@@ -201,11 +177,7 @@ impl Shape {
             Self::Cylinder(s) => sym(s.radius, s.half_height, s.radius),
             Self::Cone(s) => sym(s.radius, s.half_height, s.radius),
             Self::Capsule(s) => sym(s.radius, s.half_height() + s.radius, s.radius),
-            Self::PipeSector {
-                outer_radius,
-                height,
-                ..
-            } => sym(*outer_radius, height / 2.0, *outer_radius),
+            Self::PipeSector { outer_radius, height, .. } => sym(*outer_radius, height / 2.0, *outer_radius),
             Self::Mesh(m) => m.bounds(),
         }
     }
@@ -218,15 +190,10 @@ impl Shape {
             Self::Sphere(s) => 4.0 / 3.0 * PI * s.radius.powi(3),
             Self::Cylinder(s) => PI * s.radius * s.radius * 2.0 * s.half_height,
             Self::Cone(s) => PI * s.radius * s.radius * 2.0 * s.half_height / 3.0,
-            Self::Capsule(s) => {
-                PI * s.radius * s.radius * (2.0 * s.half_height() + 4.0 / 3.0 * s.radius)
+            Self::Capsule(s) => PI * s.radius * s.radius * (2.0 * s.half_height() + 4.0 / 3.0 * s.radius),
+            Self::PipeSector { inner_radius, outer_radius, height, angle } => {
+                0.5 * angle * (outer_radius * outer_radius - inner_radius * inner_radius) * height
             }
-            Self::PipeSector {
-                inner_radius,
-                outer_radius,
-                height,
-                angle,
-            } => 0.5 * angle * (outer_radius * outer_radius - inner_radius * inner_radius) * height,
             Self::Mesh(m) => m.volume(),
         }
     }

@@ -39,29 +39,15 @@ impl Part {
     /// # Ok::<(), muplace_geometry::GeometryError>(())
     /// ```
     #[must_use]
-    pub fn new(
-        name: &str,
-        shape: Shape,
-        position_mm: [f64; 3],
-        rotation: UnitQuaternion<f64>,
-        mode: Mode,
-    ) -> Self {
-        Self {
-            name: name.to_owned(),
-            shape,
-            position: Vector::from(position_mm),
-            rotation,
-            mode,
-        }
+    pub fn new(name: &str, shape: Shape, position_mm: [f64; 3], rotation: UnitQuaternion<f64>, mode: Mode) -> Self {
+        Self { name: name.to_owned(), shape, position: Vector::from(position_mm), rotation, mode }
     }
 
     /// Whether an EW-frame point lies inside the part.
     #[inline]
     #[must_use]
     pub fn contains(&self, p: &Point) -> bool {
-        let local = self
-            .rotation
-            .inverse_transform_vector(&(p.coords - self.position));
+        let local = self.rotation.inverse_transform_vector(&(p.coords - self.position));
         self.shape.contains(&Point::from(local))
     }
 
@@ -121,27 +107,17 @@ impl EffectiveWorkspace {
         let mut names: Vec<String> = Vec::new();
         let mut name_of_part = Vec::with_capacity(parts.len());
         for part in &parts {
-            let index = names
-                .iter()
-                .position(|n| *n == part.name)
-                .unwrap_or_else(|| {
-                    names.push(part.name.clone());
-                    names.len() - 1
-                });
+            let index = names.iter().position(|n| *n == part.name).unwrap_or_else(|| {
+                names.push(part.name.clone());
+                names.len() - 1
+            });
             name_of_part.push(index);
         }
         // Names that only subtract report nothing of their own: keep only names with an added part.
         if names.len() > MAX_NAMES {
-            return Err(GeometryError::TooManyNames {
-                count: names.len(),
-                max: MAX_NAMES,
-            });
+            return Err(GeometryError::TooManyNames { count: names.len(), max: MAX_NAMES });
         }
-        Ok(Self {
-            parts,
-            names,
-            name_of_part,
-        })
+        Ok(Self { parts, names, name_of_part })
     }
 
     /// The parts, in spec order.
@@ -154,12 +130,7 @@ impl EffectiveWorkspace {
     #[must_use]
     pub fn names(&self) -> Vec<&str> {
         (0..self.names.len())
-            .filter(|&k| {
-                self.parts
-                    .iter()
-                    .zip(&self.name_of_part)
-                    .any(|(p, &n)| n == k && p.mode == Mode::Add)
-            })
+            .filter(|&k| self.parts.iter().zip(&self.name_of_part).any(|(p, &n)| n == k && p.mode == Mode::Add))
             .map(|k| self.names[k].as_str())
             .collect()
     }
@@ -207,10 +178,6 @@ impl EffectiveWorkspace {
     /// The sum of the added parts' volumes: an upper bound of the EW's volume, mm³.
     #[must_use]
     pub fn added_volume(&self) -> f64 {
-        self.parts
-            .iter()
-            .filter(|p| p.mode == Mode::Add)
-            .map(|p| p.shape.volume())
-            .sum()
+        self.parts.iter().filter(|p| p.mode == Mode::Add).map(|p| p.shape.volume()).sum()
     }
 }

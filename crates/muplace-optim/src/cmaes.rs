@@ -190,11 +190,7 @@ impl CmaesSettings {
     /// ```
     #[must_use]
     pub fn new(mean: Vec<f64>, sigma: f64) -> Self {
-        Self {
-            mean,
-            sigma,
-            ..Self::default()
-        }
+        Self { mean, sigma, ..Self::default() }
     }
 
     /// Settings for a search in the box `[lower, upper]`: the mean starts at the centre, `scale`
@@ -212,20 +208,9 @@ impl CmaesSettings {
     /// ```
     #[must_use]
     pub fn in_box(lower: Vec<f64>, upper: Vec<f64>) -> Self {
-        let mean = lower
-            .iter()
-            .zip(&upper)
-            .map(|(&l, &u)| l + 0.5 * (u - l))
-            .collect();
+        let mean = lower.iter().zip(&upper).map(|(&l, &u)| l + 0.5 * (u - l)).collect();
         let scale = lower.iter().zip(&upper).map(|(&l, &u)| u - l).collect();
-        Self {
-            mean,
-            sigma: 0.3,
-            scale,
-            lower,
-            upper,
-            ..Self::default()
-        }
+        Self { mean, sigma: 0.3, scale, lower, upper, ..Self::default() }
     }
 
     /// The default population size `4 + ⌊3 ln n⌋` for an `n`-dimensional problem (4 for `n ≤ 1`).
@@ -239,11 +224,7 @@ impl CmaesSettings {
     /// ```
     #[must_use]
     pub fn default_population(n: usize) -> usize {
-        if n <= 1 {
-            4
-        } else {
-            4 + (3.0 * (n as f64).ln()).floor() as usize
-        }
+        if n <= 1 { 4 } else { 4 + (3.0 * (n as f64).ln()).floor() as usize }
     }
 
     /// Checks the settings without running anything.
@@ -336,11 +317,7 @@ impl RunStop {
     fn is_local(self) -> bool {
         !matches!(
             self,
-            Self::TargetReached
-                | Self::MaxEvaluations
-                | Self::Deadline
-                | Self::Cancelled
-                | Self::StoppedByObserver
+            Self::TargetReached | Self::MaxEvaluations | Self::Deadline | Self::Cancelled | Self::StoppedByObserver
         )
     }
 }
@@ -408,15 +385,9 @@ impl fmt::Display for Termination {
 impl From<RunStop> for Termination {
     fn from(stop: RunStop) -> Self {
         match stop {
-            RunStop::TolFun | RunStop::TolX | RunStop::NoEffectAxis | RunStop::NoEffectCoord => {
-                Self::Converged
-            }
-            RunStop::EqualFunValues | RunStop::Stagnation | RunStop::MaxIterations => {
-                Self::Stagnated
-            }
-            RunStop::ConditionNumber | RunStop::TolUpSigma | RunStop::NumericalBreakdown => {
-                Self::NumericalLimit
-            }
+            RunStop::TolFun | RunStop::TolX | RunStop::NoEffectAxis | RunStop::NoEffectCoord => Self::Converged,
+            RunStop::EqualFunValues | RunStop::Stagnation | RunStop::MaxIterations => Self::Stagnated,
+            RunStop::ConditionNumber | RunStop::TolUpSigma | RunStop::NumericalBreakdown => Self::NumericalLimit,
             RunStop::TargetReached => Self::TargetReached,
             RunStop::MaxEvaluations => Self::MaxEvaluations,
             RunStop::Deadline => Self::Deadline,
@@ -497,9 +468,7 @@ pub fn maximise<F>(settings: &CmaesSettings, objective: F) -> Result<CmaesResult
 where
     F: FnMut(&[Vec<f64>]) -> Vec<f64>,
 {
-    maximise_with(settings, objective, |_: &Progress<'_>| {
-        ControlFlow::Continue(())
-    })
+    maximise_with(settings, objective, |_: &Progress<'_>| ControlFlow::Continue(()))
 }
 
 /// Maximises `objective` with CMA-ES and restarts, calling `observer` after every generation.
@@ -538,11 +507,7 @@ where
 ///
 /// Invalid settings (see [`CmaesSettings::validate`]), before anything is evaluated, and
 /// [`OptimError::ObjectiveLength`] if the objective returns the wrong number of values.
-pub fn maximise_with<F, O>(
-    settings: &CmaesSettings,
-    objective: F,
-    observer: O,
-) -> Result<CmaesResult, OptimError>
+pub fn maximise_with<F, O>(settings: &CmaesSettings, objective: F, observer: O) -> Result<CmaesResult, OptimError>
 where
     F: FnMut(&[Vec<f64>]) -> Vec<f64>,
     O: FnMut(&Progress<'_>) -> ControlFlow<()>,
@@ -591,17 +556,9 @@ impl Problem {
         if n == 0 {
             return Err(OptimError::ZeroDimension);
         }
-        for (field, v) in [
-            ("scale", &s.scale),
-            ("lower", &s.lower),
-            ("upper", &s.upper),
-        ] {
+        for (field, v) in [("scale", &s.scale), ("lower", &s.lower), ("upper", &s.upper)] {
             if !v.is_empty() && v.len() != n {
-                return Err(OptimError::DimensionMismatch {
-                    field,
-                    expected: n,
-                    found: v.len(),
-                });
+                return Err(OptimError::DimensionMismatch { field, expected: n, found: v.len() });
             }
         }
         finite_entries("mean", &s.mean)?;
@@ -610,11 +567,7 @@ impl Problem {
         } else {
             finite_entries("scale", &s.scale)?;
             if let Some((index, &value)) = s.scale.iter().enumerate().find(|(_, v)| **v <= 0.0) {
-                return Err(OptimError::NotPositive {
-                    field: "scale",
-                    index,
-                    value,
-                });
+                return Err(OptimError::NotPositive { field: "scale", index, value });
             }
             s.scale.clone()
         };
@@ -622,11 +575,7 @@ impl Problem {
         let upper = bounds("upper", &s.upper, n, f64::INFINITY)?;
         for (index, (&l, &u)) in lower.iter().zip(&upper).enumerate() {
             if l > u {
-                return Err(OptimError::InvertedBounds {
-                    index,
-                    lower: l,
-                    upper: u,
-                });
+                return Err(OptimError::InvertedBounds { index, lower: l, upper: u });
             }
         }
         if !(s.sigma.is_finite() && s.sigma > 0.0) {
@@ -640,36 +589,15 @@ impl Problem {
         if let Some(t) = s.target.filter(|t| t.is_nan()) {
             return Err(invalid("target", t, "a number (not NaN)"));
         }
-        let lambda0 = s
-            .population
-            .unwrap_or_else(|| CmaesSettings::default_population(n));
+        let lambda0 = s.population.unwrap_or_else(|| CmaesSettings::default_population(n));
         if lambda0 < MIN_POPULATION {
-            return Err(OptimError::PopulationTooSmall {
-                population: lambda0,
-                minimum: MIN_POPULATION,
-            });
+            return Err(OptimError::PopulationTooSmall { population: lambda0, minimum: MIN_POPULATION });
         }
         if s.max_evaluations < lambda0 {
-            return Err(OptimError::BudgetTooSmall {
-                budget: s.max_evaluations,
-                population: lambda0,
-            });
+            return Err(OptimError::BudgetTooSmall { budget: s.max_evaluations, population: lambda0 });
         }
-        let mean0 = s
-            .mean
-            .iter()
-            .zip(lower.iter().zip(&upper))
-            .map(|(&m, (&l, &u))| m.clamp(l, u))
-            .collect();
-        Ok(Self {
-            n,
-            mean0,
-            scale,
-            lower,
-            upper,
-            sigma0: s.sigma,
-            lambda0,
-        })
+        let mean0 = s.mean.iter().zip(lower.iter().zip(&upper)).map(|(&m, (&l, &u))| m.clamp(l, u)).collect();
+        Ok(Self { n, mean0, scale, lower, upper, sigma0: s.sigma, lambda0 })
     }
 
     /// Maps internal coordinates `u` (x / scale) to the point the objective sees.
@@ -682,45 +610,24 @@ impl Problem {
 
 fn finite_entries(field: &'static str, v: &[f64]) -> Result<(), OptimError> {
     match v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        Some((index, &value)) => Err(OptimError::NonFinite {
-            field,
-            index,
-            value,
-        }),
+        Some((index, &value)) => Err(OptimError::NonFinite { field, index, value }),
         None => Ok(()),
     }
 }
 
-fn bounds(
-    field: &'static str,
-    v: &[f64],
-    n: usize,
-    unbounded: f64,
-) -> Result<Vec<f64>, OptimError> {
+fn bounds(field: &'static str, v: &[f64], n: usize, unbounded: f64) -> Result<Vec<f64>, OptimError> {
     if v.is_empty() {
         return Ok(vec![unbounded; n]);
     }
     // A bound may be infinite only in the "unbounded" direction.
-    match v
-        .iter()
-        .enumerate()
-        .find(|(_, b)| b.is_nan() || (b.is_infinite() && b.signum() != unbounded.signum()))
-    {
-        Some((index, &value)) => Err(OptimError::InvalidBound {
-            field,
-            index,
-            value,
-        }),
+    match v.iter().enumerate().find(|(_, b)| b.is_nan() || (b.is_infinite() && b.signum() != unbounded.signum())) {
+        Some((index, &value)) => Err(OptimError::InvalidBound { field, index, value }),
         None => Ok(v.to_vec()),
     }
 }
 
 fn invalid(field: &'static str, value: f64, expected: &'static str) -> OptimError {
-    OptimError::InvalidSetting {
-        field,
-        value,
-        expected,
-    }
+    OptimError::InvalidSetting { field, value, expected }
 }
 
 /// Folds `x` into `[lo, hi]` by mirror reflection at the bounds (periodic with period
@@ -745,11 +652,7 @@ fn reflect(x: f64, lo: f64, hi: f64) -> f64 {
         (false, false) => x,
     };
     // Rounding (or an overflowing width) must never put a point outside the box.
-    if folded.is_finite() {
-        folded.clamp(lo, hi)
-    } else {
-        x.clamp(lo, hi)
-    }
+    if folded.is_finite() { folded.clamp(lo, hi) } else { x.clamp(lo, hi) }
 }
 
 /// Uniform and normal deviates from one ChaCha8 stream.
@@ -760,10 +663,7 @@ struct Sampler {
 
 impl Sampler {
     fn new(seed: u64) -> Self {
-        Self {
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            spare: None,
-        }
+        Self { rng: ChaCha8Rng::seed_from_u64(seed), spare: None }
     }
 
     /// Uniform in [0, 1), with 53 random bits.
@@ -821,18 +721,7 @@ impl Params {
         let cmu = (1.0 - c1).min(2.0 * (mueff - 2.0 + 1.0 / mueff) / ((nf + 2.0).powi(2) + mueff));
         let chi_n = nf.sqrt() * (1.0 - 1.0 / (4.0 * nf) + 1.0 / (21.0 * nf * nf));
         let eigen_interval = ((1.0 / ((c1 + cmu) * nf * 10.0)).floor() as usize).max(1);
-        Self {
-            lambda,
-            weights,
-            mueff,
-            cs,
-            ds,
-            cc,
-            c1,
-            cmu,
-            chi_n,
-            eigen_interval,
-        }
+        Self { lambda, weights, mueff, cs, ds, cc, c1, cmu, chi_n, eigen_interval }
     }
 }
 
@@ -881,10 +770,7 @@ struct Tolerances {
 impl Run {
     fn new(problem: &Problem, plan: &RunPlan) -> Self {
         let n = problem.n;
-        let mean = DVector::from_iterator(
-            n,
-            plan.mean_x.iter().zip(&problem.scale).map(|(&x, &s)| x / s),
-        );
+        let mean = DVector::from_iterator(n, plan.mean_x.iter().zip(&problem.scale).map(|(&x, &s)| x / s));
         Self {
             p: Params::new(n, plan.lambda),
             n,
@@ -949,18 +835,13 @@ impl Run {
         self.ps.axpy(cs_factor, &(&self.inv_sqrt_c * &y_w), 1.0);
         let gens = 2.0 * (self.t + 1) as f64;
         let ps_norm = self.ps.norm();
-        let hsig =
-            ps_norm / (1.0 - (1.0 - p.cs).powf(gens)).sqrt() / p.chi_n < 1.4 + 2.0 / (n + 1.0);
+        let hsig = ps_norm / (1.0 - (1.0 - p.cs).powf(gens)).sqrt() / p.chi_n < 1.4 + 2.0 / (n + 1.0);
         let cc_factor = (p.cc * (2.0 - p.cc) * p.mueff).sqrt();
         self.pc *= 1.0 - p.cc;
         if hsig {
             self.pc.axpy(cc_factor, &y_w, 1.0);
         }
-        let delta = if hsig {
-            0.0
-        } else {
-            p.c1 * p.cc * (2.0 - p.cc)
-        };
+        let delta = if hsig { 0.0 } else { p.c1 * p.cc * (2.0 - p.cc) };
         self.c *= 1.0 - p.c1 - p.cmu + delta;
         self.c.ger(p.c1, &self.pc, &self.pc, 1.0);
         for (w, &k) in p.weights.iter().zip(order) {
@@ -1007,12 +888,8 @@ impl Run {
             self.broken = true;
             return;
         };
-        let (lo, hi) = eig
-            .eigenvalues
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-                (lo.min(v), hi.max(v))
-            });
+        let (lo, hi) =
+            eig.eigenvalues.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         if !(lo > 0.0 && hi.is_finite()) {
             self.broken = true;
             return;
@@ -1025,10 +902,7 @@ impl Run {
     }
 
     /// The run's own stopping criteria, after `tell`.
-    #[allow(
-        clippy::float_cmp,
-        reason = "the no-effect tests compare exactly on purpose"
-    )]
+    #[allow(clippy::float_cmp, reason = "the no-effect tests compare exactly on purpose")]
     fn check_stop(&self, tol: &Tolerances, values: &[f64], order: &[usize]) -> Option<RunStop> {
         let n = self.n;
         let lambda = self.p.lambda;
@@ -1041,10 +915,7 @@ impl Run {
         if self.sigma / self.sigma_start > TOL_UP_SIGMA * self.d.max() {
             return Some(RunStop::TolUpSigma);
         }
-        if (0..n).all(|i| {
-            self.sigma * self.pc[i].abs() < tol.tol_x
-                && self.sigma * self.c[(i, i)].sqrt() < tol.tol_x
-        }) {
+        if (0..n).all(|i| self.sigma * self.pc[i].abs() < tol.tol_x && self.sigma * self.c[(i, i)].sqrt() < tol.tol_x) {
             return Some(RunStop::TolX);
         }
         let window = 10 + (30.0 * n as f64 / lambda as f64).ceil() as usize;
@@ -1089,14 +960,9 @@ impl Run {
 }
 
 /// `max − min` of the values, 0 when they are all equal (also for equal infinities).
-#[allow(
-    clippy::float_cmp,
-    reason = "equal values, infinite ones included, have no spread"
-)]
+#[allow(clippy::float_cmp, reason = "equal values, infinite ones included, have no spread")]
 fn spread(values: impl Iterator<Item = f64>) -> f64 {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    });
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     if lo == hi { 0.0 } else { hi - lo }
 }
 
@@ -1104,11 +970,7 @@ fn median(values: &[f64]) -> f64 {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     let mid = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[mid]
-    } else {
-        0.5 * (v[mid - 1] + v[mid])
-    }
+    if v.len() % 2 == 1 { v[mid] } else { 0.5 * (v[mid - 1] + v[mid]) }
 }
 
 /// The indices of `values`, best (largest) first; ties keep the lower index first.
@@ -1120,11 +982,7 @@ fn ranking(values: &[f64]) -> Vec<usize> {
 
 /// NaN counts as −∞ and −0 as +0, so that the ranking is a plain total order.
 fn sanitise(v: f64) -> f64 {
-    if v.is_nan() {
-        f64::NEG_INFINITY
-    } else {
-        v + 0.0
-    }
+    if v.is_nan() { f64::NEG_INFINITY } else { v + 0.0 }
 }
 
 /// The evaluation budgets of the two BIPOP regimes.
@@ -1213,18 +1071,10 @@ where
             let lambda_large = lambda0.checked_mul(2_usize.checked_pow(budgets.large_restarts)?)?;
             let ratio = lambda_large as f64 / (2.0 * lambda0 as f64);
             let u = self.sampler.uniform();
-            let lambda =
-                ((lambda0 as f64 * ratio.powf(u * u)).floor() as usize).max(MIN_POPULATION);
+            let lambda = ((lambda0 as f64 * ratio.powf(u * u)).floor() as usize).max(MIN_POPULATION);
             let sigma = self.problem.sigma0 * 10f64.powf(-2.0 * self.sampler.uniform());
-            let max_iter =
-                ((0.5 * budgets.last_large as f64 / lambda as f64).ceil() as usize).max(1);
-            Some(RunPlan {
-                regime: Regime::Small,
-                lambda,
-                sigma,
-                mean_x,
-                max_iter,
-            })
+            let max_iter = ((0.5 * budgets.last_large as f64 / lambda as f64).ceil() as usize).max(1);
+            Some(RunPlan { regime: Regime::Small, lambda, sigma, mean_x, max_iter })
         } else {
             budgets.large_restarts += 1;
             let lambda = lambda0.checked_mul(2_usize.checked_pow(budgets.large_restarts)?)?;
@@ -1281,10 +1131,7 @@ where
             }
             let raw = (self.objective)(&points);
             if raw.len() != lambda {
-                return Err(OptimError::ObjectiveLength {
-                    expected: lambda,
-                    found: raw.len(),
-                });
+                return Err(OptimError::ObjectiveLength { expected: lambda, found: raw.len() });
             }
             let values: Vec<f64> = raw.into_iter().map(sanitise).collect();
             self.evaluations += lambda;
@@ -1355,16 +1202,11 @@ mod tests {
     }
 
     fn rosenbrock(x: &[f64]) -> f64 {
-        x.windows(2)
-            .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
-            .sum()
+        x.windows(2).map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2)).sum()
     }
 
     fn rastrigin(x: &[f64]) -> f64 {
-        10.0 * x.len() as f64
-            + x.iter()
-                .map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos())
-                .sum::<f64>()
+        10.0 * x.len() as f64 + x.iter().map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos()).sum::<f64>()
     }
 
     /// A fixed random rotation (QR of a seeded Gaussian matrix).
@@ -1375,10 +1217,7 @@ mod tests {
 
     #[test]
     fn sphere_converges() -> Result<(), OptimError> {
-        let settings = CmaesSettings {
-            restarts: RestartStrategy::None,
-            ..CmaesSettings::new(vec![1.0; 5], 0.5)
-        };
+        let settings = CmaesSettings { restarts: RestartStrategy::None, ..CmaesSettings::new(vec![1.0; 5], 0.5) };
         let r = maximise(&settings, minimise_to_max(sphere))?;
         assert!(r.converged, "{r:?}");
         assert_eq!(r.termination, Termination::Converged);
@@ -1395,15 +1234,10 @@ mod tests {
         let r_mat = rotation(n, 42);
         let ellipsoid = move |x: &[f64]| {
             let y = &r_mat * DVector::from_column_slice(x);
-            (0..n)
-                .map(|i| 1e4_f64.powf(i as f64 / (n - 1) as f64) * y[i] * y[i])
-                .sum::<f64>()
+            (0..n).map(|i| 1e4_f64.powf(i as f64 / (n - 1) as f64) * y[i] * y[i]).sum::<f64>()
         };
-        let settings = CmaesSettings {
-            restarts: RestartStrategy::None,
-            seed: 3,
-            ..CmaesSettings::new(vec![2.0; n], 1.0)
-        };
+        let settings =
+            CmaesSettings { restarts: RestartStrategy::None, seed: 3, ..CmaesSettings::new(vec![2.0; n], 1.0) };
         let r = maximise(&settings, minimise_to_max(ellipsoid))?;
         assert!(r.converged, "{r:?}");
         assert!(-r.best_value < 1e-10, "{}", r.best_value);
@@ -1422,11 +1256,7 @@ mod tests {
         assert!(-r.best_value < 1e-8, "{r:?}");
         assert!(r.best_x.iter().all(|v| (v - 1.0).abs() < 1e-3), "{r:?}");
         // Also without a target: the first run alone converges to 0 (not the local minimum).
-        let plain = CmaesSettings {
-            restarts: RestartStrategy::None,
-            seed: 1,
-            ..CmaesSettings::new(vec![0.0; 6], 0.5)
-        };
+        let plain = CmaesSettings { restarts: RestartStrategy::None, seed: 1, ..CmaesSettings::new(vec![0.0; 6], 0.5) };
         let r = maximise(&plain, minimise_to_max(rosenbrock))?;
         assert!(-r.best_value < 1e-8, "{r:?}");
         Ok(())
@@ -1445,17 +1275,9 @@ mod tests {
             ..CmaesSettings::default()
         };
         let r = maximise(&settings, minimise_to_max(rastrigin))?;
-        assert!(
-            -r.best_value < 1e-6,
-            "{:?}",
-            (r.best_value, r.restarts, r.termination)
-        );
+        assert!(-r.best_value < 1e-6, "{:?}", (r.best_value, r.restarts, r.termination));
         assert!(r.best_x.iter().all(|v| v.abs() < 1e-3));
-        assert!(
-            r.restarts > 0,
-            "a single run should not solve it: {:?}",
-            r.runs
-        );
+        assert!(r.restarts > 0, "a single run should not solve it: {:?}", r.runs);
         assert!(r.runs.iter().any(|run| run.regime == Regime::Large));
         Ok(())
     }
@@ -1512,21 +1334,15 @@ mod tests {
 
     #[test]
     fn runs_are_bit_identical() -> Result<(), OptimError> {
-        let settings = CmaesSettings {
-            max_evaluations: 5_000,
-            seed: 99,
-            ..CmaesSettings::in_box(vec![-5.0; 3], vec![5.0; 3])
-        };
+        let settings =
+            CmaesSettings { max_evaluations: 5_000, seed: 99, ..CmaesSettings::in_box(vec![-5.0; 3], vec![5.0; 3]) };
         let (a, trace_a) = trace(&settings)?;
         let (b, trace_b) = trace(&settings)?;
         assert_eq!(a, b);
         assert_eq!(a.best_value.to_bits(), b.best_value.to_bits());
         assert_eq!(trace_a, trace_b);
         assert!(a.restarts > 0);
-        let other = CmaesSettings {
-            seed: 100,
-            ..settings.clone()
-        };
+        let other = CmaesSettings { seed: 100, ..settings.clone() };
         let (_, trace_c) = trace(&other)?;
         assert_ne!(trace_a, trace_c);
         Ok(())
@@ -1534,24 +1350,16 @@ mod tests {
 
     #[test]
     fn parallel_objective_gives_the_same_result() -> Result<(), OptimError> {
-        let settings = CmaesSettings {
-            max_evaluations: 3_000,
-            seed: 5,
-            ..CmaesSettings::in_box(vec![-5.12; 3], vec![5.12; 3])
-        };
+        let settings =
+            CmaesSettings { max_evaluations: 3_000, seed: 5, ..CmaesSettings::in_box(vec![-5.12; 3], vec![5.12; 3]) };
         let serial = maximise(&settings, minimise_to_max(rastrigin))?;
         let parallel = maximise(&settings, |points: &[Vec<f64>]| {
             std::thread::scope(|scope| {
                 let handles: Vec<_> = points
                     .chunks(3)
-                    .map(|chunk| {
-                        scope.spawn(move || chunk.iter().map(|p| -rastrigin(p)).collect::<Vec<_>>())
-                    })
+                    .map(|chunk| scope.spawn(move || chunk.iter().map(|p| -rastrigin(p)).collect::<Vec<_>>()))
                     .collect();
-                handles
-                    .into_iter()
-                    .flat_map(|h| h.join().unwrap_or_default())
-                    .collect()
+                handles.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect()
             })
         })?;
         assert_eq!(serial, parallel);
@@ -1561,21 +1369,14 @@ mod tests {
     #[test]
     fn scale_handles_very_different_units() -> Result<(), OptimError> {
         // Coordinates in micro-units and in kilo-units; optimum at (3e-6, 2000).
-        let settings = CmaesSettings {
-            restarts: RestartStrategy::None,
-            ..CmaesSettings::in_box(vec![0.0, 0.0], vec![1e-5, 1e4])
-        };
+        let settings =
+            CmaesSettings { restarts: RestartStrategy::None, ..CmaesSettings::in_box(vec![0.0, 0.0], vec![1e-5, 1e4]) };
         let r = maximise(
             &settings,
-            minimise_to_max(|x: &[f64]| {
-                ((x[0] - 3e-6) / 1e-6).powi(2) + ((x[1] - 2e3) / 1e3).powi(2)
-            }),
+            minimise_to_max(|x: &[f64]| ((x[0] - 3e-6) / 1e-6).powi(2) + ((x[1] - 2e3) / 1e3).powi(2)),
         )?;
         assert!(r.converged, "{r:?}");
-        assert!(
-            (r.best_x[0] - 3e-6).abs() < 1e-11 && (r.best_x[1] - 2e3).abs() < 1e-2,
-            "{r:?}"
-        );
+        assert!((r.best_x[0] - 3e-6).abs() < 1e-11 && (r.best_x[1] - 2e3).abs() < 1e-2, "{r:?}");
         Ok(())
     }
 
@@ -1610,10 +1411,8 @@ mod tests {
     fn budget_is_never_exceeded() -> Result<(), OptimError> {
         for budget in [6, 7, 100, 1_000, 2_345] {
             let calls = RefCell::new(0_usize);
-            let settings = CmaesSettings {
-                max_evaluations: budget,
-                ..CmaesSettings::in_box(vec![-5.12; 2], vec![5.12; 2])
-            };
+            let settings =
+                CmaesSettings { max_evaluations: budget, ..CmaesSettings::in_box(vec![-5.12; 2], vec![5.12; 2]) };
             let r = maximise(&settings, |points: &[Vec<f64>]| {
                 *calls.borrow_mut() += points.len();
                 points.iter().map(|p| -rastrigin(p)).collect()
@@ -1630,10 +1429,7 @@ mod tests {
 
     #[test]
     fn past_deadline_stops_after_first_generation() -> Result<(), OptimError> {
-        let settings = CmaesSettings {
-            deadline: Some(Instant::now()),
-            ..CmaesSettings::new(vec![1.0; 3], 1.0)
-        };
+        let settings = CmaesSettings { deadline: Some(Instant::now()), ..CmaesSettings::new(vec![1.0; 3], 1.0) };
         let r = maximise(&settings, minimise_to_max(sphere))?;
         assert_eq!((r.termination, r.generations), (Termination::Deadline, 1));
         Ok(())
@@ -1641,11 +1437,8 @@ mod tests {
 
     #[test]
     fn ipop_doubles_the_population() -> Result<(), OptimError> {
-        let settings = CmaesSettings {
-            restarts: RestartStrategy::Ipop,
-            max_restarts: 3,
-            ..CmaesSettings::new(vec![1.0; 3], 1.0)
-        };
+        let settings =
+            CmaesSettings { restarts: RestartStrategy::Ipop, max_restarts: 3, ..CmaesSettings::new(vec![1.0; 3], 1.0) };
         let r = maximise(&settings, minimise_to_max(sphere))?;
         let pops: Vec<usize> = r.runs.iter().map(|run| run.population).collect();
         assert_eq!(pops, vec![7, 14, 28, 56]);
@@ -1665,36 +1458,16 @@ mod tests {
         let r = maximise(&settings, minimise_to_max(rastrigin))?;
         assert_eq!(r.runs[0].regime, Regime::Initial);
         assert_eq!(r.runs[1].regime, Regime::Large);
-        let large: Vec<usize> = r
-            .runs
-            .iter()
-            .filter(|run| run.regime == Regime::Large)
-            .map(|run| run.population)
-            .collect();
+        let large: Vec<usize> =
+            r.runs.iter().filter(|run| run.regime == Regime::Large).map(|run| run.population).collect();
         assert_eq!(large, vec![14, 28, 56, 112]);
-        let small: Vec<&RunSummary> = r
-            .runs
-            .iter()
-            .filter(|run| run.regime == Regime::Small)
-            .collect();
+        let small: Vec<&RunSummary> = r.runs.iter().filter(|run| run.regime == Regime::Small).collect();
         assert!(!small.is_empty());
-        assert!(
-            small
-                .iter()
-                .all(|run| run.population >= 7 && run.population <= 56)
-        );
-        assert!(
-            small
-                .iter()
-                .all(|run| run.sigma0 <= 0.3 && run.sigma0 >= 0.003)
-        );
+        assert!(small.iter().all(|run| run.population >= 7 && run.population <= 56));
+        assert!(small.iter().all(|run| run.sigma0 <= 0.3 && run.sigma0 >= 0.003));
         let small_evals: usize = small.iter().map(|run| run.evaluations).sum();
-        let large_evals: usize = r
-            .runs
-            .iter()
-            .filter(|run| run.regime == Regime::Large)
-            .map(|run| run.evaluations)
-            .sum();
+        let large_evals: usize =
+            r.runs.iter().filter(|run| run.regime == Regime::Large).map(|run| run.evaluations).sum();
         // The small regime stops getting runs once it has used as much as the large one.
         let last_small = small.last().map_or(0, |run| run.evaluations);
         assert!(small_evals - last_small < large_evals);
@@ -1705,20 +1478,11 @@ mod tests {
     #[test]
     fn nan_values_rank_last() -> Result<(), OptimError> {
         // NaN wherever x0 < 0: the search must still find the optimum at (1, 1).
-        let settings = CmaesSettings {
-            restarts: RestartStrategy::None,
-            ..CmaesSettings::new(vec![2.0, 2.0], 1.0)
-        };
+        let settings = CmaesSettings { restarts: RestartStrategy::None, ..CmaesSettings::new(vec![2.0, 2.0], 1.0) };
         let r = maximise(&settings, |points: &[Vec<f64>]| {
             points
                 .iter()
-                .map(|p| {
-                    if p[0] < 0.0 {
-                        f64::NAN
-                    } else {
-                        -((p[0] - 1.0).powi(2) + (p[1] - 1.0).powi(2))
-                    }
-                })
+                .map(|p| if p[0] < 0.0 { f64::NAN } else { -((p[0] - 1.0).powi(2) + (p[1] - 1.0).powi(2)) })
                 .collect()
         })?;
         assert!(-r.best_value < 1e-10, "{r:?}");
@@ -1728,9 +1492,7 @@ mod tests {
     #[test]
     fn all_nan_objective_terminates() -> Result<(), OptimError> {
         let settings = CmaesSettings::new(vec![0.0; 2], 1.0);
-        let r = maximise(&settings, |points: &[Vec<f64>]| {
-            vec![f64::NAN; points.len()]
-        })?;
+        let r = maximise(&settings, |points: &[Vec<f64>]| vec![f64::NAN; points.len()])?;
         assert!(r.best_value.is_infinite() && r.best_value < 0.0);
         assert!(r.evaluations <= settings.max_evaluations);
         Ok(())
@@ -1748,80 +1510,26 @@ mod tests {
             f(&mut s);
             error_of(&s)
         };
-        assert_eq!(
-            error_of(&CmaesSettings::default()),
-            Some(OptimError::ZeroDimension)
-        );
+        assert_eq!(error_of(&CmaesSettings::default()), Some(OptimError::ZeroDimension));
         let e = with(|s| s.scale = vec![1.0]);
-        assert!(matches!(
-            e,
-            Some(OptimError::DimensionMismatch {
-                field: "scale",
-                expected: 2,
-                found: 1
-            })
-        ));
+        assert!(matches!(e, Some(OptimError::DimensionMismatch { field: "scale", expected: 2, found: 1 })));
         let e = with(|s| s.upper = vec![1.0; 3]);
-        assert!(matches!(
-            e,
-            Some(OptimError::DimensionMismatch { field: "upper", .. })
-        ));
+        assert!(matches!(e, Some(OptimError::DimensionMismatch { field: "upper", .. })));
         let e = with(|s| (s.lower, s.upper) = (vec![0.0, 2.0], vec![1.0, 1.0]));
-        assert!(matches!(
-            e,
-            Some(OptimError::InvertedBounds { index: 1, .. })
-        ));
+        assert!(matches!(e, Some(OptimError::InvertedBounds { index: 1, .. })));
         let e = with(|s| s.mean = vec![0.0, f64::NAN]);
-        assert!(matches!(
-            e,
-            Some(OptimError::NonFinite {
-                field: "mean",
-                index: 1,
-                ..
-            })
-        ));
+        assert!(matches!(e, Some(OptimError::NonFinite { field: "mean", index: 1, .. })));
         let e = with(|s| s.scale = vec![1.0, f64::INFINITY]);
-        assert!(matches!(
-            e,
-            Some(OptimError::NonFinite {
-                field: "scale",
-                index: 1,
-                ..
-            })
-        ));
+        assert!(matches!(e, Some(OptimError::NonFinite { field: "scale", index: 1, .. })));
         let e = with(|s| s.scale = vec![1.0, 0.0]);
-        assert!(matches!(
-            e,
-            Some(OptimError::NotPositive {
-                field: "scale",
-                index: 1,
-                ..
-            })
-        ));
+        assert!(matches!(e, Some(OptimError::NotPositive { field: "scale", index: 1, .. })));
         let e = with(|s| s.lower = vec![f64::INFINITY, 0.0]);
-        assert!(matches!(
-            e,
-            Some(OptimError::InvalidBound {
-                field: "lower",
-                index: 0,
-                ..
-            })
-        ));
+        assert!(matches!(e, Some(OptimError::InvalidBound { field: "lower", index: 0, .. })));
         let e = with(|s| s.upper = vec![f64::NAN, 0.0]);
-        assert!(matches!(
-            e,
-            Some(OptimError::InvalidBound {
-                field: "upper",
-                index: 0,
-                ..
-            })
-        ));
+        assert!(matches!(e, Some(OptimError::InvalidBound { field: "upper", index: 0, .. })));
         // Infinite bounds in the unbounded direction are fine.
-        let open = CmaesSettings {
-            lower: vec![f64::NEG_INFINITY, 0.0],
-            upper: vec![f64::INFINITY, f64::INFINITY],
-            ..ok
-        };
+        let open =
+            CmaesSettings { lower: vec![f64::NEG_INFINITY, 0.0], upper: vec![f64::INFINITY, f64::INFINITY], ..ok };
         assert!(open.validate().is_ok());
     }
 
@@ -1829,80 +1537,26 @@ mod tests {
     fn invalid_scalars_are_errors() {
         let ok = CmaesSettings::new(vec![0.0; 2], 1.0);
         for sigma in [0.0, -1.0, f64::INFINITY, f64::NAN] {
-            let e = error_of(&CmaesSettings {
-                sigma,
-                ..ok.clone()
-            });
-            assert!(matches!(
-                e,
-                Some(OptimError::InvalidSetting { field: "sigma", .. })
-            ));
+            let e = error_of(&CmaesSettings { sigma, ..ok.clone() });
+            assert!(matches!(e, Some(OptimError::InvalidSetting { field: "sigma", .. })));
         }
-        let e = error_of(&CmaesSettings {
-            tol_x: -1.0,
-            ..ok.clone()
-        });
-        assert!(matches!(
-            e,
-            Some(OptimError::InvalidSetting { field: "tol_x", .. })
-        ));
-        let e = error_of(&CmaesSettings {
-            tol_fun: f64::NAN,
-            ..ok.clone()
-        });
-        assert!(matches!(
-            e,
-            Some(OptimError::InvalidSetting {
-                field: "tol_fun",
-                ..
-            })
-        ));
-        let e = error_of(&CmaesSettings {
-            target: Some(f64::NAN),
-            ..ok.clone()
-        });
-        assert!(matches!(
-            e,
-            Some(OptimError::InvalidSetting {
-                field: "target",
-                ..
-            })
-        ));
-        let e = error_of(&CmaesSettings {
-            population: Some(1),
-            ..ok.clone()
-        });
-        assert_eq!(
-            e,
-            Some(OptimError::PopulationTooSmall {
-                population: 1,
-                minimum: 2
-            })
-        );
-        let e = error_of(&CmaesSettings {
-            max_evaluations: 5,
-            ..ok
-        });
-        assert_eq!(
-            e,
-            Some(OptimError::BudgetTooSmall {
-                budget: 5,
-                population: 6
-            })
-        );
+        let e = error_of(&CmaesSettings { tol_x: -1.0, ..ok.clone() });
+        assert!(matches!(e, Some(OptimError::InvalidSetting { field: "tol_x", .. })));
+        let e = error_of(&CmaesSettings { tol_fun: f64::NAN, ..ok.clone() });
+        assert!(matches!(e, Some(OptimError::InvalidSetting { field: "tol_fun", .. })));
+        let e = error_of(&CmaesSettings { target: Some(f64::NAN), ..ok.clone() });
+        assert!(matches!(e, Some(OptimError::InvalidSetting { field: "target", .. })));
+        let e = error_of(&CmaesSettings { population: Some(1), ..ok.clone() });
+        assert_eq!(e, Some(OptimError::PopulationTooSmall { population: 1, minimum: 2 }));
+        let e = error_of(&CmaesSettings { max_evaluations: 5, ..ok });
+        assert_eq!(e, Some(OptimError::BudgetTooSmall { budget: 5, population: 6 }));
     }
 
     #[test]
     fn wrong_objective_length_is_an_error() {
         let settings = CmaesSettings::new(vec![0.0; 2], 1.0);
         let err = maximise(&settings, |points: &[Vec<f64>]| vec![0.0; points.len() - 1]).err();
-        assert_eq!(
-            err,
-            Some(OptimError::ObjectiveLength {
-                expected: 6,
-                found: 5
-            })
-        );
+        assert_eq!(err, Some(OptimError::ObjectiveLength { expected: 6, found: 5 }));
     }
 
     #[test]
@@ -1927,10 +1581,7 @@ mod tests {
         assert!((reflect(-1.0, 2.0, f64::INFINITY) - 5.0).abs() < 1e-15);
         assert!((reflect(4.0, f64::NEG_INFINITY, 1.0) + 2.0).abs() < 1e-15);
         assert_eq!(reflect(7.0, 2.0, 2.0).to_bits(), 2.0_f64.to_bits());
-        assert_eq!(
-            reflect(-1e300, f64::NEG_INFINITY, f64::INFINITY).to_bits(),
-            (-1e300_f64).to_bits()
-        );
+        assert_eq!(reflect(-1e300, f64::NEG_INFINITY, f64::INFINITY).to_bits(), (-1e300_f64).to_bits());
         for x in [1e300, -1e300, 1e17 + 0.1, -7.3e9] {
             let r = reflect(x, -0.1, 0.7);
             assert!((-0.1..=0.7).contains(&r), "{x} -> {r}");

@@ -62,12 +62,12 @@
 //! ```
 
 mod cmaes;
-mod placement;
 mod error;
+mod placement;
 
 pub use cmaes::{
-    CmaesResult, CmaesSettings, Progress, Regime, RestartStrategy, RunStop, RunSummary,
-    Termination, maximise, maximise_with,
+    CmaesResult, CmaesSettings, Progress, Regime, RestartStrategy, RunStop, RunSummary, Termination, maximise,
+    maximise_with,
 };
 pub use error::OptimError;
 pub use placement::{

@@ -58,6 +58,8 @@ impl Dof {
 pub struct PlacementProblem<'a> {
     /// The EW at the spec's resolution (final polish and reported value).
     pub fine: &'a SampledWorkspace,
+    /// The EW at an intermediate resolution, for refining the global search's candidates.
+    pub medium: &'a SampledWorkspace,
     /// The EW sampled coarsely for exploration.
     pub coarse: &'a SampledWorkspace,
     /// μ and reachability.
@@ -78,6 +80,8 @@ pub struct PlacementProblem<'a> {
     pub seed: u64,
     /// Evaluations of the global search.
     pub budget: usize,
+    /// Evaluations of the medium-resolution refinement, shared by its candidates.
+    pub refine_budget: usize,
     /// Evaluations of the local polish at the fine resolution.
     pub polish_budget: usize,
     /// Wall-clock limit of the whole search.
@@ -177,7 +181,10 @@ struct Judge<'a> {
 impl Judge<'_> {
     fn violation(&self, s: &Score, placement: &Placement) -> f64 {
         let reach = (self.problem.min_reachable - s.reachable_fraction).max(0.0);
-        let tilt = self.problem.max_tilt_deg.map_or(0.0, |m| (tilt(placement) - m.to_radians()).max(0.0) / std::f64::consts::PI);
+        let tilt = self
+            .problem
+            .max_tilt_deg
+            .map_or(0.0, |m| (tilt(placement) - m.to_radians()).max(0.0) / std::f64::consts::PI);
         reach + tilt
     }
 
@@ -199,14 +206,103 @@ struct MostReachable {
 
 impl MostReachable {
     fn offer(&mut self, s: &Score, objective: f64, placement: &Placement) {
-        if s.reachable_fraction > self.fraction || (s.reachable_fraction == self.fraction && objective > self.objective) {
+        if s.reachable_fraction > self.fraction || (s.reachable_fraction == self.fraction && objective > self.objective)
+        {
             *self = Self { fraction: s.reachable_fraction, objective, placement: Some(*placement) };
         }
     }
 }
 
-/// Search the placements of `problem` for the highest μ_v. `observer` sees every generation's best so far and
-/// may stop the search.
+/// How many of the global runs' bests are refined at the medium resolution.
+const CANDIDATES: usize = 4;
+
+struct Search<'a, 'o> {
+    problem: &'a PlacementProblem<'a>,
+    judge: Judge<'a>,
+    decoder: Decoder,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    deadline: Option<Instant>,
+    history: Vec<GenerationRecord>,
+    evaluations: usize,
+    stopped: bool,
+    observer: &'o mut dyn FnMut(&GenerationRecord) -> ControlFlow<()>,
+}
+
+impl Search<'_, '_> {
+    fn interrupted(&self) -> bool {
+        self.stopped
+            || self.problem.cancel.load(std::sync::atomic::Ordering::Relaxed)
+            || self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+
+    /// A local CMA-ES from `start` on `samples` with per-coordinate steps `step` (mm, rad); returns the best
+    /// point, its value and whether the run converged.
+    fn refine(
+        &mut self,
+        samples: &SampledWorkspace,
+        start: &[f64],
+        step: [f64; 6],
+        budget: usize,
+        seed: u64,
+        polish: bool,
+    ) -> Result<(Vec<f64>, f64, bool), OptimError> {
+        let start_value = self.judge.objective(samples, &self.decoder.decode(start)).0;
+        self.evaluations += 1;
+        if budget == 0 || self.interrupted() {
+            return Ok((start.to_vec(), start_value, false));
+        }
+        let dims = start.len();
+        let settings = CmaesSettings {
+            mean: start.to_vec(),
+            sigma: 1.0,
+            scale: self.decoder.encode(step),
+            lower: self.lower.clone(),
+            upper: self.upper.clone(),
+            restarts: RestartStrategy::None,
+            max_evaluations: budget.max(CmaesSettings::default_population(dims)),
+            deadline: self.deadline,
+            cancel: self.problem.cancel.clone(),
+            seed,
+            tol_fun: 1e-9,
+            ..CmaesSettings::default()
+        };
+        let offset = self.evaluations;
+        let (judge, decoder) = (&self.judge, &self.decoder);
+        let history = &mut self.history;
+        let observer = &mut *self.observer;
+        let mut stopped = false;
+        let result = maximise_with(
+            &settings,
+            |points: &[Vec<f64>]| points.par_iter().map(|x| judge.objective(samples, &decoder.decode(x)).0).collect(),
+            |progress| {
+                let better = progress.best_value > start_value;
+                let record = GenerationRecord {
+                    evaluations: offset + progress.evaluations,
+                    best_objective: progress.best_value.max(start_value),
+                    placement: decoder.decode(if better { progress.best_x } else { start }),
+                    polish,
+                };
+                history.push(record);
+                let flow = observer(&record);
+                stopped |= flow.is_break();
+                flow
+            },
+        )?;
+        self.stopped |= stopped;
+        self.evaluations += result.evaluations;
+        let converged = result.converged || matches!(result.termination, crate::Termination::Stagnated);
+        Ok(if result.best_value > start_value {
+            (result.best_x, result.best_value, converged)
+        } else {
+            (start.to_vec(), start_value, converged)
+        })
+    }
+}
+
+/// Search the placements of `problem` for the highest μ_v: a global IPOP-CMA-ES on the coarse sampling, the
+/// best of its runs refined locally on the medium sampling, and the winner polished at the fine resolution.
+/// `observer` sees every generation's best so far and may stop the search.
 ///
 /// # Errors
 /// [`OptimError`] when the problem is malformed (bounds reversed, nothing free, a budget smaller than one
@@ -216,161 +312,160 @@ pub fn optimise_placement(
     mut observer: impl FnMut(&GenerationRecord) -> ControlFlow<()>,
 ) -> Result<PlacementResult, OptimError> {
     let started = Instant::now();
-    let deadline = problem.time_limit.map(|t| started + t);
+    let pi = std::f64::consts::PI;
     let decoder = Decoder {
         free: problem.free,
         start: [problem.start.position.x, problem.start.position.y, problem.start.position.z, 0.0, 0.0, 0.0],
         start_rotation: problem.start.rotation,
     };
-    let pi = std::f64::consts::PI;
-    let mut lower = [problem.bounds[0][0], problem.bounds[1][0], problem.bounds[2][0], -pi, -pi, -pi];
+    let lower = [problem.bounds[0][0], problem.bounds[1][0], problem.bounds[2][0], -pi, -pi, -pi];
     let mut upper = [problem.bounds[0][1], problem.bounds[1][1], problem.bounds[2][1], pi, pi, pi];
+    let mut start = decoder.start;
     for k in 0..3 {
-        // A degenerate bound pins the coordinate.
+        // A degenerate bound pins the coordinate; the start is moved into the box.
         if upper[k] - lower[k] < 1e-9 {
             upper[k] = lower[k] + 1e-9;
         }
-    }
-    let mut start = decoder.start;
-    for k in 0..3 {
         start[k] = start[k].clamp(lower[k], upper[k]);
-        lower[k] = lower[k].min(start[k]);
-        upper[k] = upper[k].max(start[k]);
     }
-    let judge = Judge { problem };
-    let mut history: Vec<GenerationRecord> = Vec::new();
-    let mut most_reachable = MostReachable { fraction: -1.0, objective: f64::NEG_INFINITY, placement: None };
-    let mut evaluations_done = 0usize;
-
-    // Global stage on the coarse sampling.
-    let global = CmaesSettings {
-        mean: decoder.encode(start),
-        sigma: 0.3,
-        scale: decoder.encode([upper[0] - lower[0], upper[1] - lower[1], upper[2] - lower[2], 2.0 * pi, 2.0 * pi, 2.0 * pi]),
+    let widths = [upper[0] - lower[0], upper[1] - lower[1], upper[2] - lower[2], 2.0 * pi, 2.0 * pi, 2.0 * pi];
+    let mut search = Search {
+        problem,
+        judge: Judge { problem },
         lower: decoder.encode(lower),
         upper: decoder.encode(upper),
-        restarts: RestartStrategy::Ipop,
-        max_restarts: 4,
+        decoder,
+        deadline: problem.time_limit.map(|t| started + t),
+        history: Vec::new(),
+        evaluations: 0,
+        stopped: false,
+        observer: &mut observer,
+    };
+    let mut most_reachable = MostReachable { fraction: -1.0, objective: f64::NEG_INFINITY, placement: None };
+
+    // Stage 1: global, coarse. Keep the best point of every run for stage 2.
+    let global = CmaesSettings {
+        mean: search.decoder.encode(start),
+        sigma: 0.3,
+        scale: search.decoder.encode(widths),
+        lower: search.lower.clone(),
+        upper: search.upper.clone(),
+        restarts: RestartStrategy::Bipop,
+        max_restarts: 6,
         max_evaluations: problem.budget,
-        deadline,
+        deadline: search.deadline,
         cancel: problem.cancel.clone(),
         seed: problem.seed,
-        tol_fun: 1e-7,
+        tol_fun: 1e-6,
         ..CmaesSettings::default()
     };
-    let mut stopped_by_observer = false;
-    let global_result = maximise_with(
-        &global,
-        |points: &[Vec<f64>]| {
-            let scored: Vec<(f64, Score, Placement)> = points
-                .par_iter()
-                .map(|x| {
-                    let placement = decoder.decode(x);
-                    let (objective, s) = judge.objective(problem.coarse, &placement);
-                    (objective, s, placement)
-                })
-                .collect();
-            for (objective, s, placement) in &scored {
-                most_reachable.offer(s, *objective, placement);
-            }
-            scored.into_iter().map(|(o, _, _)| o).collect()
-        },
-        |progress| {
-            let record = GenerationRecord {
-                evaluations: progress.evaluations,
-                best_objective: progress.best_value,
-                placement: decoder.decode(progress.best_x),
-                polish: false,
-            };
-            history.push(record);
-            let flow = observer(&record);
-            stopped_by_observer |= flow.is_break();
-            flow
-        },
-    )?;
-    evaluations_done += global_result.evaluations;
-
-    // Local polish at the fine resolution, from the global best, with a small step.
-    let mut best = decoder.decode(&global_result.best_x);
-    let best_objective = judge.objective(problem.fine, &best).0;
-    evaluations_done += 1;
-    let out_of_time = deadline.is_some_and(|d| Instant::now() >= d);
-    let cancelled = problem.cancel.load(std::sync::atomic::Ordering::Relaxed) || stopped_by_observer;
-    let mut polish_converged = true;
-    if problem.polish_budget > 0 && !out_of_time && !cancelled {
-        let dims = global.mean.len();
-        let population = CmaesSettings::default_population(dims);
-        let local_scale: Vec<f64> = decoder.encode([
-            problem.fine.resolution_mm(),
-            problem.fine.resolution_mm(),
-            problem.fine.resolution_mm(),
-            2f64.to_radians(),
-            2f64.to_radians(),
-            2f64.to_radians(),
-        ]);
-        let polish = CmaesSettings {
-            mean: global_result.best_x.clone(),
-            sigma: 1.0,
-            scale: local_scale,
-            lower: global.lower.clone(),
-            upper: global.upper.clone(),
-            restarts: RestartStrategy::None,
-            max_evaluations: problem.polish_budget.max(population),
-            deadline,
-            cancel: problem.cancel.clone(),
-            seed: problem.seed.wrapping_add(1),
-            tol_fun: 1e-9,
-            ..CmaesSettings::default()
-        };
-        let offset = evaluations_done;
-        let local = maximise_with(
-            &polish,
-            |points: &[Vec<f64>]| points.par_iter().map(|x| judge.objective(problem.fine, &decoder.decode(x)).0).collect(),
+    let mut run_bests: Vec<(f64, Vec<f64>)> = Vec::new();
+    let global_result = {
+        let (judge, decoder) = (&search.judge, &search.decoder);
+        let history = &mut search.history;
+        let observer = &mut *search.observer;
+        let mut stopped = false;
+        let result = maximise_with(
+            &global,
+            |points: &[Vec<f64>]| {
+                let scored: Vec<(f64, Score, Placement)> = points
+                    .par_iter()
+                    .map(|x| {
+                        let placement = decoder.decode(x);
+                        let (objective, s) = judge.objective(problem.coarse, &placement);
+                        (objective, s, placement)
+                    })
+                    .collect();
+                for (objective, s, placement) in &scored {
+                    most_reachable.offer(s, *objective, placement);
+                }
+                scored.into_iter().map(|(o, _, _)| o).collect()
+            },
             |progress| {
+                if run_bests.len() <= progress.restart {
+                    run_bests.resize(progress.restart + 1, (f64::NEG_INFINITY, Vec::new()));
+                }
+                for (x, v) in progress.points.iter().zip(progress.values) {
+                    if *v > run_bests[progress.restart].0 {
+                        run_bests[progress.restart] = (*v, x.clone());
+                    }
+                }
                 let record = GenerationRecord {
-                    evaluations: offset + progress.evaluations,
-                    best_objective: progress.best_value.max(best_objective),
-                    placement: if progress.best_value > best_objective { decoder.decode(progress.best_x) } else { best },
-                    polish: true,
+                    evaluations: progress.evaluations,
+                    best_objective: progress.best_value,
+                    placement: decoder.decode(progress.best_x),
+                    polish: false,
                 };
                 history.push(record);
-                observer(&record)
+                let flow = observer(&record);
+                stopped |= flow.is_break();
+                flow
             },
         )?;
-        evaluations_done += local.evaluations;
-        polish_converged = local.converged || matches!(local.termination, crate::Termination::Stagnated);
-        if local.best_value > best_objective {
-            best = decoder.decode(&local.best_x);
+        search.stopped |= stopped;
+        result
+    };
+    search.evaluations += global_result.evaluations;
+
+    // Stage 2: the best few runs refined on the medium sampling.
+    run_bests.retain(|(v, x)| v.is_finite() && !x.is_empty());
+    run_bests.sort_by(|a, b| b.0.total_cmp(&a.0));
+    run_bests.truncate(CANDIDATES);
+    if run_bests.is_empty() {
+        run_bests.push((global_result.best_value, global_result.best_x.clone()));
+    }
+    let medium_step = [2.0 * problem.coarse.resolution_mm(); 3].map(|v| v.max(problem.medium.resolution_mm()));
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    let mut converged = true;
+    for (k, (_, x)) in run_bests.iter().enumerate() {
+        let per_candidate = problem.refine_budget / run_bests.len();
+        let step = [medium_step[0], medium_step[1], medium_step[2], 0.1, 0.1, 0.1];
+        let (x, value, _) =
+            search.refine(problem.medium, x, step, per_candidate, problem.seed.wrapping_add(1 + k as u64), false)?;
+        if best.as_ref().is_none_or(|(b, _)| value > *b) {
+            best = Some((value, x));
         }
     }
-    let mut final_score = score(problem.fine, problem.field, &best, &problem.options);
-    let mut feasible = judge.violation(&final_score, &best) <= 0.0;
+    let (_, best_x) = best.unwrap_or((global_result.best_value, global_result.best_x.clone()));
+
+    // Stage 3: polish at the fine resolution.
+    let h = problem.fine.resolution_mm();
+    let (best_x, _, polish_converged) = search.refine(
+        problem.fine,
+        &best_x,
+        [h, h, h, 0.02, 0.02, 0.02],
+        problem.polish_budget,
+        problem.seed.wrapping_add(100),
+        true,
+    )?;
+    converged &= polish_converged;
+    let mut placement = search.decoder.decode(&best_x);
+    let mut final_score = score(problem.fine, problem.field, &placement, &problem.options);
+    let mut feasible = search.judge.violation(&final_score, &placement) <= 0.0;
     if !feasible {
         if let Some(candidate) = most_reachable.placement {
             let s = score(problem.fine, problem.field, &candidate, &problem.options);
             if s.reachable_fraction > final_score.reachable_fraction {
-                best = candidate;
+                placement = candidate;
                 final_score = s;
-                feasible = judge.violation(&final_score, &best) <= 0.0;
+                feasible = search.judge.violation(&final_score, &placement) <= 0.0;
             }
         }
     }
-    let interrupted = problem.cancel.load(std::sync::atomic::Ordering::Relaxed)
-        || stopped_by_observer
-        || deadline.is_some_and(|d| Instant::now() >= d);
-    let global_converged = !matches!(
+    let interrupted = search.interrupted();
+    let global_finished = !matches!(
         global_result.termination,
         crate::Termination::Cancelled | crate::Termination::Deadline | crate::Termination::StoppedByObserver
     );
     Ok(PlacementResult {
-        placement: best,
+        placement,
         score: final_score,
         feasible,
-        evaluations: evaluations_done,
+        evaluations: search.evaluations,
         seconds: started.elapsed().as_secs_f64(),
         restarts: global_result.restarts,
-        converged: global_converged && polish_converged && !interrupted,
-        history,
+        converged: global_finished && converged && !interrupted,
+        history: search.history,
     })
 }
 

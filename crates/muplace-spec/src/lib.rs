@@ -19,11 +19,13 @@ mod run;
 mod spec;
 
 pub use error::{Location, SpecError};
+pub use muplace_optim::GenerationRecord;
 pub use report::{
-    EvaluationReport, HistogramReport, OptimisationReport, OptimiserReport, PartReport, PlacementReport, SensitivityReport,
+    EvaluationReport, HistogramReport, OptimisationReport, OptimiserReport, PartReport, PlacementReport,
+    SensitivityReport,
 };
 pub use run::{
-    COARSE_SAMPLES, DEFAULT_BUDGET, DEFAULT_POLISH_BUDGET, EvaluateOverrides, OptimiseOverrides, Optimised, SpecField,
+    COARSE_SAMPLES, DEFAULT_BUDGET, DEFAULT_POLISH_BUDGET, DEFAULT_REFINE_BUDGET, EvaluateOverrides, MEDIUM_SAMPLES,
+    OptimiseOverrides, Optimised, SpecField,
 };
 pub use spec::{DOF_NAMES, EvaluateSettings, MAX_BANDS, MAX_BUDGET, OptimiseSettings, Spec};
-pub use muplace_optim::GenerationRecord;

@@ -16,7 +16,11 @@ pub struct PlacementReport {
 
 impl From<&Placement> for PlacementReport {
     fn from(p: &Placement) -> Self {
-        Self { position_mm: p.position_mm(), quaternion_wxyz: p.quaternion_wxyz(), rotation_matrix: p.rotation_matrix() }
+        Self {
+            position_mm: p.position_mm(),
+            quaternion_wxyz: p.quaternion_wxyz(),
+            rotation_matrix: p.rotation_matrix(),
+        }
     }
 }
 
@@ -124,7 +128,12 @@ impl EvaluationReport {
             parts: e
                 .parts
                 .into_iter()
-                .map(|p| PartReport { name: p.name, mu_v: p.mu_v, reachable_fraction: p.reachable_fraction, volume_mm3: p.volume_mm3 })
+                .map(|p| PartReport {
+                    name: p.name,
+                    mu_v: p.mu_v,
+                    reachable_fraction: p.reachable_fraction,
+                    volume_mm3: p.volume_mm3,
+                })
                 .collect(),
             histogram: HistogramReport { edges: e.histogram.edges, volume_fraction: e.histogram.volume_fraction },
         }

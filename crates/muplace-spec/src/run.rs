@@ -5,18 +5,22 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use muplace_core::{DirectField, Device, ManipulabilityIndex, PhantomDevice};
+use muplace_core::{Device, DirectField, ManipulabilityIndex, PhantomDevice};
 use muplace_geometry::{EvaluationOptions, Placement, SampledWorkspace, Unreachable, evaluate};
 use muplace_optim::{GenerationRecord, PlacementProblem, optimise_placement, sensitivity};
 
 use crate::{EvaluationReport, OptimisationReport, OptimiserReport, SensitivityReport, Spec, SpecError};
 
 /// Samples the coarse exploration sampling aims at when the spec does not set `coarse_resolution`.
-pub const COARSE_SAMPLES: f64 = 3000.0;
+pub const COARSE_SAMPLES: f64 = 1000.0;
+/// Samples of the medium sampling on which the global search's candidates are refined.
+pub const MEDIUM_SAMPLES: f64 = 16000.0;
 /// Default evaluations of the global search.
-pub const DEFAULT_BUDGET: usize = 6000;
+pub const DEFAULT_BUDGET: usize = 12_000;
+/// Default evaluations of the medium-resolution refinement.
+pub const DEFAULT_REFINE_BUDGET: usize = 1200;
 /// Default evaluations of the local polish at the spec's resolution.
-pub const DEFAULT_POLISH_BUDGET: usize = 400;
+pub const DEFAULT_POLISH_BUDGET: usize = 300;
 
 /// Overrides of a spec's `[evaluate]` and `[placement]` for one run (command-line flags, Python keywords).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -76,7 +80,11 @@ impl Spec {
         let index = o.index.unwrap_or(self.evaluate.index);
         let resolution = o.resolution_mm.unwrap_or(self.evaluate.resolution_mm);
         let bands = if index == ManipulabilityIndex::InverseCondition { self.evaluate.bands } else { 0 };
-        (index, resolution, EvaluationOptions { unreachable: o.unreachable.unwrap_or(self.evaluate.unreachable), bands })
+        (
+            index,
+            resolution,
+            EvaluationOptions { unreachable: o.unreachable.unwrap_or(self.evaluate.unreachable), bands },
+        )
     }
 
     /// The μ field of the spec's device, user frame and `index`.
@@ -98,7 +106,14 @@ impl Spec {
     fn report(&self, sampled: &SampledWorkspace, placement: &Placement, o: &EvaluateOverrides) -> EvaluationReport {
         let (index, resolution, options) = self.settings(o);
         let evaluation = evaluate(sampled, &self.field(index), placement, &options);
-        EvaluationReport::new(self.device.name(), index.name(), options.unreachable.name(), resolution, placement, evaluation)
+        EvaluationReport::new(
+            self.device.name(),
+            index.name(),
+            options.unreachable.name(),
+            resolution,
+            placement,
+            evaluation,
+        )
     }
 
     /// Evaluate the spec's placement (or the override's), as `muplace evaluate` does.
@@ -151,12 +166,17 @@ impl Spec {
             .coarse_resolution_mm
             .unwrap_or_else(|| (fine.volume_mm3() / COARSE_SAMPLES).cbrt())
             .max(resolution);
-        let coarse = if coarse_resolution > resolution {
-            SampledWorkspace::sample(&self.workspace, coarse_resolution)
-                .map_err(|e| SpecError::Spec { file: self.file.clone(), message: e.to_string() })?
-        } else {
-            fine.clone()
+        let medium_resolution = (fine.volume_mm3() / MEDIUM_SAMPLES).cbrt().clamp(resolution, coarse_resolution);
+        let sample_at = |h: f64| -> Result<SampledWorkspace, SpecError> {
+            if h > resolution {
+                SampledWorkspace::sample(&self.workspace, h)
+                    .map_err(|e| SpecError::Spec { file: self.file.clone(), message: e.to_string() })
+            } else {
+                Ok(fine.clone())
+            }
         };
+        let coarse = sample_at(coarse_resolution)?;
+        let medium = sample_at(medium_resolution)?;
         let bounds = self.search_bounds();
         let (lo, hi) = self.device.workspace_bounds();
         let (rw_lo, rw_hi) = (self.frame.to_user(&lo), self.frame.to_user(&hi));
@@ -183,6 +203,7 @@ impl Spec {
         let seed = o.seed.unwrap_or(self.optimise.seed);
         let problem = PlacementProblem {
             fine: &fine,
+            medium: &medium,
             coarse: &coarse,
             field: &field,
             options,
@@ -193,23 +214,31 @@ impl Spec {
             min_reachable: self.optimise.min_reachable,
             seed,
             budget: o.budget.or(self.optimise.budget).map_or(DEFAULT_BUDGET, |b| b as usize),
+            refine_budget: DEFAULT_REFINE_BUDGET,
             polish_budget: DEFAULT_POLISH_BUDGET,
             time_limit: self.optimise.time_limit_s.map(Duration::from_secs_f64),
             cancel: o.cancel.clone().unwrap_or_default(),
         };
-        let result = optimise_placement(&problem, progress).map_err(|e| SpecError::Run { message: format!("the optimiser failed: {e}") })?;
+        let result = optimise_placement(&problem, progress)
+            .map_err(|e| SpecError::Run { message: format!("the optimiser failed: {e}") })?;
         let best = self.report(&fine, &result.placement, &o.evaluate);
         let baseline = self.placement.map(|p| self.report(&fine, &p, &o.evaluate));
         let sensitivity = sensitivity(&fine, &field, &options, &result.placement, 5.0, 5.0)
             .into_iter()
-            .map(|s| SensitivityReport { axis: s.axis.to_owned(), step: s.step, unit: s.unit.to_owned(), mu_v: s.mu_v, drop: s.drop })
+            .map(|s| SensitivityReport {
+                axis: s.axis.to_owned(),
+                step: s.step,
+                unit: s.unit.to_owned(),
+                mu_v: s.mu_v,
+                drop: s.drop,
+            })
             .collect();
         let report = OptimisationReport {
             best,
             feasible: result.feasible,
             baseline,
             optimiser: OptimiserReport {
-                method: "ipop-cma-es + local cma-es polish".to_owned(),
+                method: "bipop-cma-es (coarse) + local cma-es refinement (medium, fine)".to_owned(),
                 evaluations: result.evaluations,
                 seconds: result.seconds,
                 restarts: result.restarts,

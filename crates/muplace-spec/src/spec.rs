@@ -32,7 +32,12 @@ pub struct EvaluateSettings {
 
 impl Default for EvaluateSettings {
     fn default() -> Self {
-        Self { index: ManipulabilityIndex::InverseCondition, resolution_mm: 2.0, unreachable: Unreachable::Zero, bands: 0 }
+        Self {
+            index: ManipulabilityIndex::InverseCondition,
+            resolution_mm: 2.0,
+            unreachable: Unreachable::Zero,
+            bands: 0,
+        }
     }
 }
 
@@ -129,7 +134,11 @@ impl Reader<'_> {
     fn finite<const N: usize>(&self, value: &S<[f64; N]>, key: &str) -> Result<[f64; N], SpecError> {
         let v = *value.get_ref();
         match v.iter().position(|c| !c.is_finite()) {
-            Some(i) => Err(self.invalid(value.span(), key, format!("entry {} is {}; every entry must be a finite number", i + 1, v[i]))),
+            Some(i) => Err(self.invalid(
+                value.span(),
+                key,
+                format!("entry {} is {}; every entry must be a finite number", i + 1, v[i]),
+            )),
             None => Ok(v),
         }
     }
@@ -146,7 +155,11 @@ impl Reader<'_> {
                     "y" | "Y" => [0.0, 1.0, 0.0],
                     "z" | "Z" => [0.0, 0.0, 1.0],
                     other => {
-                        return Err(self.invalid(axis_span, format!("{key}.axis"), format!("unknown axis \"{other}\"; use \"x\", \"y\", \"z\" or [ax, ay, az]")));
+                        return Err(self.invalid(
+                            axis_span,
+                            format!("{key}.axis"),
+                            format!("unknown axis \"{other}\"; use \"x\", \"y\", \"z\" or [ax, ay, az]"),
+                        ));
                     }
                 },
                 toml::Value::Array(a) if a.len() == 3 => {
@@ -155,22 +168,46 @@ impl Reader<'_> {
                         v[k] = match c {
                             toml::Value::Float(f) => *f,
                             toml::Value::Integer(n) => *n as f64,
-                            _ => return Err(self.invalid(axis_span.clone(), format!("{key}.axis"), "an axis vector holds three numbers")),
+                            _ => {
+                                return Err(self.invalid(
+                                    axis_span.clone(),
+                                    format!("{key}.axis"),
+                                    "an axis vector holds three numbers",
+                                ));
+                            }
                         };
                     }
                     if v.iter().any(|c| !c.is_finite()) {
-                        return Err(self.invalid(axis_span, format!("{key}.axis"), "every entry of the axis must be a finite number"));
+                        return Err(self.invalid(
+                            axis_span,
+                            format!("{key}.axis"),
+                            "every entry of the axis must be a finite number",
+                        ));
                     }
                     if v.iter().all(|c| *c == 0.0) {
-                        return Err(self.invalid(axis_span, format!("{key}.axis"), "the axis must not be the zero vector; use \"x\", \"y\", \"z\" or a non-zero [ax, ay, az]"));
+                        return Err(self.invalid(
+                            axis_span,
+                            format!("{key}.axis"),
+                            "the axis must not be the zero vector; use \"x\", \"y\", \"z\" or a non-zero [ax, ay, az]",
+                        ));
                     }
                     v
                 }
-                _ => return Err(self.invalid(axis_span, format!("{key}.axis"), "expected \"x\", \"y\", \"z\" or an array of three numbers [ax, ay, az]")),
+                _ => {
+                    return Err(self.invalid(
+                        axis_span,
+                        format!("{key}.axis"),
+                        "expected \"x\", \"y\", \"z\" or an array of three numbers [ax, ay, az]",
+                    ));
+                }
             };
             let deg = *raw.deg.get_ref();
             if !deg.is_finite() {
-                return Err(self.invalid(raw.deg.span(), format!("{key}.deg"), format!("must be a finite number of degrees, found {deg}")));
+                return Err(self.invalid(
+                    raw.deg.span(),
+                    format!("{key}.deg"),
+                    format!("must be a finite number of degrees, found {deg}"),
+                ));
             }
             list.push(Turn { axis, deg });
         }
@@ -192,7 +229,9 @@ impl Reader<'_> {
             ("theta3_max", d.theta3_max.as_ref().map(S::span)),
         ];
         let device = if model == "phantom" {
-            let required = |key: &str| self.invalid(span.clone(), "device", format!("a custom device (model = \"phantom\") needs `{key}`"));
+            let required = |key: &str| {
+                self.invalid(span.clone(), "device", format!("a custom device (model = \"phantom\") needs `{key}`"))
+            };
             let l1 = self.positive(d.l1.as_ref().ok_or_else(|| required("l1"))?, "device.l1")?;
             let l2 = self.positive(d.l2.as_ref().ok_or_else(|| required("l2"))?, "device.l2")?;
             let theta1 = d.theta1.as_ref().ok_or_else(|| required("theta1"))?;
@@ -248,13 +287,25 @@ impl Reader<'_> {
         for (k, s) in &all {
             if let Some(s) = s {
                 if !needs.contains(k) && !optional.contains(k) {
-                    return Err(self.invalid(s.clone(), format!("{key}.{k}"), format!("`{k}` does not apply to shape = \"{}\", which takes {}", shape.name(), needs.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "))));
+                    return Err(self.invalid(
+                        s.clone(),
+                        format!("{key}.{k}"),
+                        format!(
+                            "`{k}` does not apply to shape = \"{}\", which takes {}",
+                            shape.name(),
+                            needs.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+                        ),
+                    ));
                 }
             }
         }
         for need in needs {
             if all.iter().any(|(k, s)| k == need && s.is_none()) {
-                return Err(self.invalid(raw.span(), key.clone(), format!("shape = \"{}\" needs `{need}`", shape.name())));
+                return Err(self.invalid(
+                    raw.span(),
+                    key.clone(),
+                    format!("shape = \"{}\" needs `{need}`", shape.name()),
+                ));
             }
         }
         let num = |v: &Option<S<f64>>, k: &str| -> Result<f64, SpecError> {
@@ -268,26 +319,42 @@ impl Reader<'_> {
         };
         let solid = match shape {
             RawShape::Box => {
-                let size = p.size.as_ref().map(|s| self.finite(s, &format!("{key}.size"))).transpose()?.unwrap_or_default();
+                let size =
+                    p.size.as_ref().map(|s| self.finite(s, &format!("{key}.size"))).transpose()?.unwrap_or_default();
                 let s = p.size.as_ref().map_or(raw.span(), S::span);
                 if let Some(bad) = size.iter().find(|v| **v <= 0.0) {
-                    return Err(self.invalid(s, format!("{key}.size"), format!("every side must be greater than 0, found {bad}")));
+                    return Err(self.invalid(
+                        s,
+                        format!("{key}.size"),
+                        format!("every side must be greater than 0, found {bad}"),
+                    ));
                 }
                 geometry(Shape::cuboid(size), s, "size")?
             }
             RawShape::Sphere => Shape::sphere(num(&p.radius, "radius")?).map_err(|e| self.spec_error(e.to_string()))?,
-            RawShape::Cylinder => Shape::cylinder(num(&p.radius, "radius")?, num(&p.height, "height")?).map_err(|e| self.spec_error(e.to_string()))?,
-            RawShape::Cone => Shape::cone(num(&p.radius, "radius")?, num(&p.height, "height")?).map_err(|e| self.spec_error(e.to_string()))?,
-            RawShape::Capsule => Shape::capsule(num(&p.radius, "radius")?, num(&p.height, "height")?).map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::Cylinder => Shape::cylinder(num(&p.radius, "radius")?, num(&p.height, "height")?)
+                .map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::Cone => Shape::cone(num(&p.radius, "radius")?, num(&p.height, "height")?)
+                .map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::Capsule => Shape::capsule(num(&p.radius, "radius")?, num(&p.height, "height")?)
+                .map_err(|e| self.spec_error(e.to_string()))?,
             RawShape::PipeSector => {
                 let inner = p.inner_radius.as_ref().map_or(0.0, |v| *v.get_ref());
                 let inner_span = p.inner_radius.as_ref().map_or(raw.span(), S::span);
                 if !(inner.is_finite() && inner >= 0.0) {
-                    return Err(self.invalid(inner_span, format!("{key}.inner_radius"), format!("must be a finite number ≥ 0, found {inner}")));
+                    return Err(self.invalid(
+                        inner_span,
+                        format!("{key}.inner_radius"),
+                        format!("must be a finite number ≥ 0, found {inner}"),
+                    ));
                 }
                 let outer = num(&p.outer_radius, "outer_radius")?;
                 if inner >= outer {
-                    return Err(self.invalid(inner_span, format!("{key}.inner_radius"), format!("must be smaller than `outer_radius` ({outer}), found {inner}")));
+                    return Err(self.invalid(
+                        inner_span,
+                        format!("{key}.inner_radius"),
+                        format!("must be smaller than `outer_radius` ({outer}), found {inner}"),
+                    ));
                 }
                 let height = num(&p.height, "height")?;
                 let angle = p.angle.as_ref().map_or(0.0, |v| *v.get_ref());
@@ -297,13 +364,17 @@ impl Reader<'_> {
             RawShape::Mesh => {
                 let path = p.path.as_ref().map(|v| v.get_ref().clone()).unwrap_or_default();
                 let path_span = p.path.as_ref().map_or(raw.span(), S::span);
-                let scale = p.scale.as_ref().map(|s| self.positive(s, &format!("{key}.scale"))).transpose()?.unwrap_or(1.0);
-                let resolved = if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { self.base.join(&path) };
-                let mesh = load_mesh(&resolved, scale).map_err(|e| self.invalid(path_span, format!("{key}.path"), e.to_string()))?;
+                let scale =
+                    p.scale.as_ref().map(|s| self.positive(s, &format!("{key}.scale"))).transpose()?.unwrap_or(1.0);
+                let resolved =
+                    if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { self.base.join(&path) };
+                let mesh = load_mesh(&resolved, scale)
+                    .map_err(|e| self.invalid(path_span, format!("{key}.path"), e.to_string()))?;
                 Shape::Mesh(mesh)
             }
         };
-        let position = p.position.as_ref().map(|v| self.finite(v, &format!("{key}.position"))).transpose()?.unwrap_or([0.0; 3]);
+        let position =
+            p.position.as_ref().map(|v| self.finite(v, &format!("{key}.position"))).transpose()?.unwrap_or([0.0; 3]);
         let rotation = self.turns(&p.rotate, &format!("{key}.rotate"))?;
         let mode = match p.mode.as_ref().map(|m| *m.get_ref()) {
             Some(RawMode::Subtract) => Mode::Subtract,
@@ -331,17 +402,27 @@ impl Reader<'_> {
         if let Some(v) = &o.min_reachable {
             let m = *v.get_ref();
             if !(m.is_finite() && (0.0..=1.0).contains(&m)) {
-                return Err(self.invalid(v.span(), "optimise.min_reachable", format!("must be a fraction in [0, 1], found {m}")));
+                return Err(self.invalid(
+                    v.span(),
+                    "optimise.min_reachable",
+                    format!("must be a fraction in [0, 1], found {m}"),
+                ));
             }
             settings.min_reachable = m;
         }
         if let Some(v) = &o.seed {
-            settings.seed = u64::try_from(*v.get_ref()).map_err(|_| self.invalid(v.span(), "optimise.seed", format!("must be a whole number ≥ 0, found {}", v.get_ref())))?;
+            settings.seed = u64::try_from(*v.get_ref()).map_err(|_| {
+                self.invalid(v.span(), "optimise.seed", format!("must be a whole number ≥ 0, found {}", v.get_ref()))
+            })?;
         }
         if let Some(v) = &o.budget {
             let b = *v.get_ref();
             if b < 1 || b as u64 > MAX_BUDGET {
-                return Err(self.invalid(v.span(), "optimise.budget", format!("must be a number of evaluations in [1, {MAX_BUDGET}], found {b}")));
+                return Err(self.invalid(
+                    v.span(),
+                    "optimise.budget",
+                    format!("must be a number of evaluations in [1, {MAX_BUDGET}], found {b}"),
+                ));
             }
             settings.budget = Some(b as u64);
         }
@@ -351,7 +432,11 @@ impl Reader<'_> {
         if let Some(v) = &o.max_tilt_deg {
             let t = *v.get_ref();
             if !(t.is_finite() && (0.0..=180.0).contains(&t)) {
-                return Err(self.invalid(v.span(), "optimise.max_tilt_deg", format!("must be an angle in [0, 180] degrees, found {t}")));
+                return Err(self.invalid(
+                    v.span(),
+                    "optimise.max_tilt_deg",
+                    format!("must be an angle in [0, 180] degrees, found {t}"),
+                ));
             }
             settings.max_tilt_deg = Some(t);
         }
@@ -364,7 +449,11 @@ impl Reader<'_> {
                     let key = format!("optimise.bounds.{}", DOF_NAMES[k]);
                     let [lo, hi] = self.finite(range, &key)?;
                     if lo > hi {
-                        return Err(self.invalid(range.span(), key, format!("must be [min, max] with min ≤ max, found [{lo}, {hi}]")));
+                        return Err(self.invalid(
+                            range.span(),
+                            key,
+                            format!("must be [min, max] with min ≤ max, found [{lo}, {hi}]"),
+                        ));
                     }
                     settings.bounds[k] = Some([lo, hi]);
                 }
@@ -382,7 +471,10 @@ impl Spec {
     pub fn from_file(path: &Path) -> Result<Self, SpecError> {
         let file = path.display().to_string();
         if path.is_dir() {
-            return Err(SpecError::Io { file, reason: "it is a directory; give the path of a .toml spec file".to_owned() });
+            return Err(SpecError::Io {
+                file,
+                reason: "it is a directory; give the path of a .toml spec file".to_owned(),
+            });
         }
         let text = std::fs::read_to_string(path).map_err(|e| SpecError::Io {
             file: file.clone(),
@@ -427,7 +519,10 @@ impl Spec {
         let mut evaluate = EvaluateSettings::default();
         if let Some(e) = &raw.evaluate {
             if let Some(index) = &e.index {
-                evaluate.index = index.get_ref().parse().map_err(|err: CoreError| reader.invalid(index.span(), "evaluate.index", err.to_string()))?;
+                evaluate.index = index
+                    .get_ref()
+                    .parse()
+                    .map_err(|err: CoreError| reader.invalid(index.span(), "evaluate.index", err.to_string()))?;
             }
             if let Some(r) = &e.resolution {
                 evaluate.resolution_mm = reader.positive(r, "evaluate.resolution")?;
@@ -441,7 +536,11 @@ impl Spec {
             if let Some(b) = &e.bands {
                 let n = *b.get_ref();
                 if !(0..=i64::from(MAX_BANDS)).contains(&n) {
-                    return Err(reader.invalid(b.span(), "evaluate.bands", format!("must be 0 (continuous) or a number of bands up to {MAX_BANDS}, found {n}")));
+                    return Err(reader.invalid(
+                        b.span(),
+                        "evaluate.bands",
+                        format!("must be 0 (continuous) or a number of bands up to {MAX_BANDS}, found {n}"),
+                    ));
                 }
                 if n > 0 && evaluate.index != ManipulabilityIndex::InverseCondition {
                     return Err(reader.invalid(b.span(), "evaluate.bands", format!("bands split [0, 1] and so apply to index = \"inverse-condition\" only, not \"{}\"; set bands = 0", evaluate.index)));

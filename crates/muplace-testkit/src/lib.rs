@@ -24,16 +24,10 @@ pub const TABLE: [(f64, f64, f64); 9] = [
 
 /// θ3 range (degrees) at θ2 (degrees) by linear interpolation of Table 1.
 pub fn theta3_range(theta2: f64) -> Option<(f64, f64)> {
-    TABLE
-        .windows(2)
-        .find(|w| theta2 >= w[0].0 && theta2 <= w[1].0)
-        .map(|w| {
-            let t = (theta2 - w[0].0) / (w[1].0 - w[0].0);
-            (
-                w[0].1 + t * (w[1].1 - w[0].1),
-                w[0].2 + t * (w[1].2 - w[0].2),
-            )
-        })
+    TABLE.windows(2).find(|w| theta2 >= w[0].0 && theta2 <= w[1].0).map(|w| {
+        let t = (theta2 - w[0].0) / (w[1].0 - w[0].0);
+        (w[0].1 + t * (w[1].1 - w[0].1), w[0].2 + t * (w[1].2 - w[0].2))
+    })
 }
 
 /// FK of SPEC §1, degrees in.
@@ -60,8 +54,7 @@ pub fn ik(p: [f64; 3]) -> Option<[f64; 3]> {
 /// Reachability: IK within all limits.
 pub fn reachable(p: [f64; 3]) -> bool {
     ik(p).is_some_and(|[t1, t2, t3]| {
-        (THETA1.0..=THETA1.1).contains(&t1)
-            && theta3_range(t2).is_some_and(|(lo, hi)| (lo..=hi).contains(&t3))
+        (THETA1.0..=THETA1.1).contains(&t1) && theta3_range(t2).is_some_and(|(lo, hi)| (lo..=hi).contains(&t3))
     })
 }
 
@@ -152,11 +145,7 @@ pub fn brute_force_mu_v(
     let mut reached = 0.0;
     for c in &cells {
         let rotated = apply(r, [c[0] - cg[0], c[1] - cg[1], c[2] - cg[2]]);
-        let p = [
-            rotated[0] + position[0],
-            rotated[1] + position[1],
-            rotated[2] + position[2],
-        ];
+        let p = [rotated[0] + position[0], rotated[1] + position[1], rotated[2] + position[2]];
         if reachable(p) {
             reached += 1.0;
             sum += inverse_condition(p).unwrap_or(0.0);

@@ -6,9 +6,7 @@ mod mu_v;
 mod sets;
 mod volumes;
 
-use muplace_geometry::{
-    EffectiveWorkspace, GeometryError, Mode, Part, Shape, Turn, rotation_from_turns,
-};
+use muplace_geometry::{EffectiveWorkspace, GeometryError, Mode, Part, Shape, Turn, rotation_from_turns};
 
 /// A part from a shape, position and turns about its origin.
 pub fn part(
@@ -18,18 +16,9 @@ pub fn part(
     turns: &[([f64; 3], f64)],
     mode: Mode,
 ) -> Part {
-    let turns: Vec<Turn> = turns
-        .iter()
-        .map(|&(axis, deg)| Turn { axis, deg })
-        .collect();
+    let turns: Vec<Turn> = turns.iter().map(|&(axis, deg)| Turn { axis, deg }).collect();
     let rotation = rotation_from_turns(&turns).unwrap_or_else(|e| unreachable!("{e}"));
-    Part::new(
-        name,
-        shape.unwrap_or_else(|e| unreachable!("{e}")),
-        position,
-        rotation,
-        mode,
-    )
+    Part::new(name, shape.unwrap_or_else(|e| unreachable!("{e}")), position, rotation, mode)
 }
 
 /// An EW from parts that are known to be valid.

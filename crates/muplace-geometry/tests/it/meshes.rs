@@ -13,11 +13,7 @@ fn uv_sphere(r: f64, rings: usize, segments: usize) -> (Vec<[f64; 3]>, Vec<[usiz
         let phi = PI * i as f64 / rings as f64;
         for j in 0..segments {
             let theta = 2.0 * PI * j as f64 / segments as f64;
-            v.push([
-                r * phi.sin() * theta.cos(),
-                r * phi.cos(),
-                r * phi.sin() * theta.sin(),
-            ]);
+            v.push([r * phi.sin() * theta.cos(), r * phi.cos(), r * phi.sin() * theta.sin()]);
         }
     }
     v.push([0.0, -r, 0.0]);
@@ -79,10 +75,7 @@ fn closed_meshes_in_every_format_are_solids() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
     let (v, t) = uv_sphere(10.0, 24, 48);
     let files = [
-        (
-            dir.path().join("ball.stl"),
-            write_ascii_stl as fn(&Path, &[[f64; 3]], &[[usize; 3]]),
-        ),
+        (dir.path().join("ball.stl"), write_ascii_stl as fn(&Path, &[[f64; 3]], &[[usize; 3]])),
         (dir.path().join("ball_binary.STL"), write_binary_stl),
         (dir.path().join("ball.obj"), write_obj),
     ];
@@ -91,12 +84,7 @@ fn closed_meshes_in_every_format_are_solids() {
         let solid = load_mesh(path, 2.0).unwrap_or_else(|e| unreachable!("{e}"));
         // The inscribed polyhedron of a radius-20 ball: volume a little below 4/3 π r³.
         let ball = 4.0 / 3.0 * PI * 8000.0;
-        assert!(
-            solid.volume() < ball && solid.volume() > 0.98 * ball,
-            "{}: {}",
-            path.display(),
-            solid.volume()
-        );
+        assert!(solid.volume() < ball && solid.volume() > 0.98 * ball, "{}: {}", path.display(), solid.volume());
         assert!(solid.contains(&Point::new(0.0, 0.0, 0.0)));
         assert!(solid.contains(&Point::new(19.0, 0.5, 0.5)));
         assert!(!solid.contains(&Point::new(20.5, 0.0, 0.0)));
@@ -124,47 +112,25 @@ fn broken_meshes_are_refused_with_the_check_that_failed() {
     write_ascii_stl(&open, &v, &t[1..]);
     let err = load_mesh(&open, 1.0).map(|_| ()).unwrap_err();
     assert!(matches!(err, GeometryError::MeshNotClosed { .. }), "{err}");
-    assert!(
-        err.to_string().contains("belongs to one triangle only"),
-        "{err}"
-    );
+    assert!(err.to_string().contains("belongs to one triangle only"), "{err}");
 
     let mut flipped = t.clone();
     flipped[3].swap(1, 2);
     let path = dir.path().join("flipped.obj");
     write_obj(&path, &v, &flipped);
     let err = load_mesh(&path, 1.0).map(|_| ()).unwrap_err();
-    assert!(
-        err.to_string().contains("not consistently oriented"),
-        "{err}"
-    );
+    assert!(err.to_string().contains("not consistently oriented"), "{err}");
 
     let missing = dir.path().join("missing.stl");
-    assert!(matches!(
-        load_mesh(&missing, 1.0),
-        Err(GeometryError::MeshIo { .. })
-    ));
+    assert!(matches!(load_mesh(&missing, 1.0), Err(GeometryError::MeshIo { .. })));
     let empty = dir.path().join("empty.stl");
     std::fs::write(&empty, b"").unwrap_or_else(|e| unreachable!("{e}"));
-    assert!(
-        load_mesh(&empty, 1.0)
-            .map(|_| ())
-            .unwrap_err()
-            .to_string()
-            .contains("empty")
-    );
+    assert!(load_mesh(&empty, 1.0).map(|_| ()).unwrap_err().to_string().contains("empty"));
     let garbage = dir.path().join("garbage.obj");
-    std::fs::write(&garbage, b"f 1 2 3\nthis is not an obj\n")
-        .unwrap_or_else(|e| unreachable!("{e}"));
+    std::fs::write(&garbage, b"f 1 2 3\nthis is not an obj\n").unwrap_or_else(|e| unreachable!("{e}"));
     assert!(load_mesh(&garbage, 1.0).is_err());
     let unknown = dir.path().join("ball.ply");
     std::fs::write(&unknown, b"ply").unwrap_or_else(|e| unreachable!("{e}"));
-    assert!(
-        load_mesh(&unknown, 1.0)
-            .map(|_| ())
-            .unwrap_err()
-            .to_string()
-            .contains(".stl")
-    );
+    assert!(load_mesh(&unknown, 1.0).map(|_| ()).unwrap_err().to_string().contains(".stl"));
     assert!(load_mesh(&open, -1.0).is_err());
 }

@@ -2,8 +2,8 @@
 
 use muplace_core::{DirectField, ManipulabilityIndex, PhantomDevice, UserFrame};
 use muplace_geometry::{
-    EvaluationOptions, Mode, Placement, SampledWorkspace, Shape, Turn, Unreachable, evaluate,
-    rotation_from_turns, score,
+    EvaluationOptions, Mode, Placement, SampledWorkspace, Shape, Turn, Unreachable, evaluate, rotation_from_turns,
+    score,
 };
 use muplace_testkit as oracle;
 use proptest::prelude::*;
@@ -11,22 +11,12 @@ use proptest::prelude::*;
 use crate::{part, workspace};
 
 fn field() -> DirectField<PhantomDevice> {
-    DirectField::new(
-        PhantomDevice::omni(),
-        UserFrame::default(),
-        ManipulabilityIndex::InverseCondition,
-    )
+    DirectField::new(PhantomDevice::omni(), UserFrame::default(), ManipulabilityIndex::InverseCondition)
 }
 
 fn placement(position: [f64; 3], turns: &[([f64; 3], f64)]) -> Placement {
-    let turns: Vec<Turn> = turns
-        .iter()
-        .map(|&(axis, deg)| Turn { axis, deg })
-        .collect();
-    Placement::new(
-        position,
-        rotation_from_turns(&turns).unwrap_or_else(|e| unreachable!("{e}")),
-    )
+    let turns: Vec<Turn> = turns.iter().map(|&(axis, deg)| Turn { axis, deg }).collect();
+    Placement::new(position, rotation_from_turns(&turns).unwrap_or_else(|e| unreachable!("{e}")))
 }
 
 proptest! {
@@ -86,20 +76,8 @@ fn mu_v_converges_as_the_resolution_is_refined() {
     // Test D: the revolution solid with its hollow, at the paper's D1 placement.
     let ew = workspace(vec![
         part("ew", Shape::cylinder(50.0, 90.0), [0.0; 3], &[], Mode::Add),
-        part(
-            "ew",
-            Shape::cone(50.0, 50.0),
-            [0.0, 70.0, 0.0],
-            &[],
-            Mode::Add,
-        ),
-        part(
-            "ew",
-            Shape::cone(50.0, 50.0),
-            [0.0, -70.0, 0.0],
-            &[([1.0, 0.0, 0.0], 180.0)],
-            Mode::Add,
-        ),
+        part("ew", Shape::cone(50.0, 50.0), [0.0, 70.0, 0.0], &[], Mode::Add),
+        part("ew", Shape::cone(50.0, 50.0), [0.0, -70.0, 0.0], &[([1.0, 0.0, 0.0], 180.0)], Mode::Add),
         part("ew", Shape::sphere(20.0), [0.0; 3], &[], Mode::Subtract),
     ]);
     let at = placement([21.0, 107.0, 148.0], &[([0.0, 0.0, 1.0], -90.0)]);
@@ -108,77 +86,38 @@ fn mu_v_converges_as_the_resolution_is_refined() {
         score(&sampled, &field(), &at, &EvaluationOptions::default()).mu_v
     };
     let reference = mu_v(0.5);
-    let errors: Vec<f64> = [8.0, 4.0, 2.0, 1.0]
-        .iter()
-        .map(|&h| (mu_v(h) - reference).abs())
-        .collect();
+    let errors: Vec<f64> = [8.0, 4.0, 2.0, 1.0].iter().map(|&h| (mu_v(h) - reference).abs()).collect();
     assert!(errors[3] < 1e-3, "{errors:?}");
-    assert!(
-        errors[3] < errors[0] && errors[2] < errors[0],
-        "μ_v does not converge: {errors:?}"
-    );
+    assert!(errors[3] < errors[0] && errors[2] < errors[0], "μ_v does not converge: {errors:?}");
     // The reported error estimate bounds the actual error at 2 mm.
     let sampled = SampledWorkspace::new(&ew, 2.0).unwrap_or_else(|e| unreachable!("{e}"));
     let report = evaluate(&sampled, &field(), &at, &EvaluationOptions::default());
-    assert!(
-        report.mu_v_error >= errors[2] * 0.5,
-        "estimate {} vs actual {}",
-        report.mu_v_error,
-        errors[2]
-    );
+    assert!(report.mu_v_error >= errors[2] * 0.5, "estimate {} vs actual {}", report.mu_v_error, errors[2]);
 }
 
 #[test]
 fn policies_bands_and_named_parts() {
     let ew = workspace(vec![
         part("near", Shape::cuboid([40.0; 3]), [0.0; 3], &[], Mode::Add),
-        part(
-            "far",
-            Shape::cuboid([40.0; 3]),
-            [0.0, 0.0, 400.0],
-            &[],
-            Mode::Add,
-        ),
+        part("far", Shape::cuboid([40.0; 3]), [0.0, 0.0, 400.0], &[], Mode::Add),
     ]);
     let sampled = SampledWorkspace::new(&ew, 2.0).unwrap_or_else(|e| unreachable!("{e}"));
     // CG halfway: put "near" around (0, 20, 160), "far" 400 mm further, out of reach.
     let at = placement([0.0, 20.0, 360.0], &[]);
     let zero = evaluate(&sampled, &field(), &at, &EvaluationOptions::default());
-    let exclude = evaluate(
-        &sampled,
-        &field(),
-        &at,
-        &EvaluationOptions {
-            unreachable: Unreachable::Exclude,
-            bands: 0,
-        },
-    );
+    let exclude = evaluate(&sampled, &field(), &at, &EvaluationOptions { unreachable: Unreachable::Exclude, bands: 0 });
     assert!((zero.reachable_fraction - 0.5).abs() < 1e-12);
-    assert!(
-        (zero.mu_v * 2.0 - exclude.mu_v).abs() < 1e-12,
-        "exclude doubles μ_v when half is out of reach"
-    );
+    assert!((zero.mu_v * 2.0 - exclude.mu_v).abs() < 1e-12, "exclude doubles μ_v when half is out of reach");
     assert_eq!(zero.parts.len(), 2);
     assert_eq!(zero.parts[0].name, "near");
     assert!((zero.parts[0].mu_v - exclude.mu_v).abs() < 1e-12);
     assert_eq!(zero.parts[1].mu_v, 0.0);
     assert_eq!(zero.parts[1].reachable_fraction, 0.0);
     assert!((zero.histogram.volume_fraction.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-    assert!(
-        zero.histogram.volume_fraction[0] >= 0.5,
-        "unreachable volume sits in the lowest band under `zero`"
-    );
+    assert!(zero.histogram.volume_fraction[0] >= 0.5, "unreachable volume sits in the lowest band under `zero`");
     assert_eq!(zero.mu_min, 0.0);
     // Bands: every μ moves to its band's midpoint, so μ_v moves by at most half a band.
-    let banded = evaluate(
-        &sampled,
-        &field(),
-        &at,
-        &EvaluationOptions {
-            unreachable: Unreachable::Exclude,
-            bands: 10,
-        },
-    );
+    let banded = evaluate(&sampled, &field(), &at, &EvaluationOptions { unreachable: Unreachable::Exclude, bands: 10 });
     assert!((banded.mu_v - exclude.mu_v).abs() <= 0.05 + 1e-12);
     assert!(banded.mu_v != exclude.mu_v);
 }
