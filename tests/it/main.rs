@@ -1,1 +1,18 @@
-//! Integration tests of the muplace CLI.
+//! Integration tests of the muplace package: the CLI end to end, the optimiser's quality, and the paper
+//! reproduction table in docs/.
+
+mod cli;
+mod optimise;
+mod reproduction;
+
+use std::path::PathBuf;
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A spec from the examples folder.
+pub fn example(name: &str) -> muplace::spec::Spec {
+    muplace::spec::Spec::from_file(&root().join("examples").join(name)).unwrap_or_else(|e| unreachable!("{e}"))
+}

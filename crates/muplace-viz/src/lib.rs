@@ -1,3 +1,116 @@
-//! # muplace-geometry: effective workspaces and μ_v
+//! # muplace-viz: figures and 3-D recordings of manipulability fields
 //!
-//! (Being built.)
+//! The picture layer of muplace. It knows nothing about devices or effective workspaces as models: it draws
+//! plain data — sampled planes, masks, histograms, point sets — that the caller has computed. It depends on no
+//! other muplace crate, so the layers stay clean; the application converts its results into these structs.
+//!
+//! ## Inputs
+//! - [`ScalarSlice`]: a rectangular plane of `nx × ny` samples of μ (row-major, row 0 at the bottom), with the
+//!   real-workspace mask `reachable` and optionally the effective-workspace mask `inside_ew`. NaN means "no
+//!   value". Built through validating constructors, so a slice always has consistent sizes.
+//! - [`Histogram`]: bin edges and volume fractions of μ over the EW, optionally with μ_v marked.
+//! - [`ColorScale`]: value → colour. With contour levels it is *banded* (one flat viridis colour per interval
+//!   between levels: the paper's coloured sub-volumes); without, continuous viridis.
+//!
+//! ## Figures (PNG)
+//! - [`render_map_png`] draws a [`MapFigure`] (the paper's Fig. 2–3, done right): banded iso-μ fill, contour
+//!   lines found by marching squares and labelled in gaps along the lines, the real-workspace boundary (marching
+//!   squares on the reachable mask, lightly smoothed) as a thick red line, the outside of the RW dimmed, axes in
+//!   mm at equal scale, a colour bar with ticks at the levels, a legend and a title. 1400 × 1050 px.
+//! - [`render_placement_png`] draws a [`PlacementFigure`]: three orthogonal slices through the EW's centroid
+//!   with the EW outline (marching squares on `inside_ew`) and red hatching where the EW leaves the RW, the μ
+//!   histogram of the EW with μ_v marked, a block of result text, a shared colour bar and a legend.
+//!   1800 × 1350 px.
+//!
+//! Both return a [`Rendered`] telling where the plots and the colour bar are in the image (tests and callers
+//! can probe pixels there).
+//!
+//! Drawing happens on an RGB buffer at twice the final resolution with anti-aliased primitives of this crate
+//! (lines with round joins, rectangles, hatching); text goes through `plotters` with the bundled DejaVu Sans
+//! (no system fonts are used: the figures are the same on every machine). The buffer is box-filtered down
+//! and encoded with the `png` crate.
+//!
+//! ## Recordings (MCAP)
+//! [`Recording`] writes an MCAP file with Foxglove's well-known protobuf schemas (the `foxglove` crate's
+//! message types): point clouds of μ (with a per-point `mu` field and its colour), frame transforms, scene
+//! lines, any other Foxglove message, and JSON messages with or without a JSON schema. Millimetres become
+//! metres and muplace's (w, x, y, z) quaternions become Foxglove's (x, y, z, w). Chunk indexes, statistics and
+//! the summary section are written; log times may not decrease on a channel.
+//!
+//! ## Files and errors
+//! Every file is written atomically: into a temporary file in the target's directory, renamed over the target
+//! only when complete, so an error leaves the old file (or none). All failures are a [`VizError`]; nothing here
+//! panics on caller input.
+
+mod axes;
+mod canvas;
+mod color;
+mod contour;
+mod data;
+mod error;
+mod field;
+mod io;
+mod map;
+mod placement;
+mod record;
+
+pub use color::{
+    ColorScale, DIM_KEEP, DIM_TOWARDS, EW_OUTLINE_COLOR, NO_VALUE_COLOR, RW_BOUNDARY_COLOR, Rgb, UNREACHABLE_EW_COLOR,
+    viridis,
+};
+pub use data::{Axis, Histogram, ScalarSlice};
+pub use error::VizError;
+pub use map::{MAP_HEIGHT, MAP_WIDTH, MapFigure, default_levels, render_map_png};
+pub use placement::{PLACEMENT_HEIGHT, PLACEMENT_WIDTH, PlacementFigure, SlicePanel, render_placement_png};
+pub use record::{DEVICE_Y_UP_IN_Z_UP_WORLD_WXYZ, JsonSchema, POINT_STRIDE, Recording, RecordingSummary};
+
+/// The Foxglove SDK, re-exported so that callers can build any of its message types for
+/// [`Recording::write_message`] without depending on it themselves.
+pub use foxglove;
+
+/// A rectangle of an image in whole pixels: columns `x0..x1`, rows `y0..y1` (row 0 at the top).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PixelRect {
+    /// First column.
+    pub x0: u32,
+    /// First row.
+    pub y0: u32,
+    /// One past the last column.
+    pub x1: u32,
+    /// One past the last row.
+    pub y1: u32,
+}
+
+impl PixelRect {
+    fn from_rect(r: &canvas::Rect) -> Self {
+        let px = |v: f64| v.round().max(0.0) as u32;
+        Self { x0: px(r.x0), y0: px(r.y0), x1: px(r.x1), y1: px(r.y1) }
+    }
+
+    /// Width in pixels.
+    #[must_use]
+    pub fn width(&self) -> u32 {
+        self.x1.saturating_sub(self.x0)
+    }
+
+    /// Height in pixels.
+    #[must_use]
+    pub fn height(&self) -> u32 {
+        self.y1.saturating_sub(self.y0)
+    }
+}
+
+/// Where things ended up in a rendered figure.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct Rendered {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// The plot rectangles (inside the axes frames): one for a map; the three slices and then the histogram for
+    /// a placement figure.
+    pub plots: Vec<PixelRect>,
+    /// The colour bar (inside its frame).
+    pub colorbar: PixelRect,
+}

@@ -1,0 +1,106 @@
+//! The `muplace` binary end to end.
+
+use std::process::Command;
+
+use crate::root;
+
+fn muplace(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_muplace"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap_or_else(|e| unreachable!("cannot run muplace: {e}"));
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn devices_lists_the_omni_with_its_volume() {
+    let (code, out, _) = muplace(&["devices"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("phantom-omni") && out.contains("RW volume"), "{out}");
+    let (code, out, _) = muplace(&["devices", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();
+    let omni = &v["devices"][0];
+    assert_eq!(omni["name"], "phantom-omni");
+    let volume = omni["rw_volume_mm3"].as_f64().unwrap_or_default();
+    assert!(volume > 1.0e7 && volume < 2.0e7, "{volume}");
+}
+
+#[test]
+fn evaluate_json_has_exactly_the_spec_keys() {
+    let (code, out, err) = muplace(&["evaluate", "examples/A2.toml", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();
+    let keys: Vec<&str> = v.as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
+    let expected = [
+        "device", "index", "unreachable", "resolution_mm", "placement", "mu_v", "mu_v_error", "reachable_fraction",
+        "volume_mm3", "samples", "mu_min", "mu_p05", "mu_p50", "parts", "histogram",
+    ];
+    assert_eq!(keys, expected, "keys in SPEC §6 order");
+    let placement: Vec<&str> = v["placement"].as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
+    assert_eq!(placement, ["position_mm", "quaternion_wxyz", "rotation_matrix"]);
+    assert_eq!(v["samples"], 125_000);
+    assert_eq!(v["histogram"]["edges"].as_array().map(Vec::len), Some(11));
+    assert_eq!(v["parts"][0]["name"], "cube");
+    // Overrides.
+    let (_, out, _) = muplace(&["evaluate", "examples/A2.toml", "--json", "--resolution", "5", "--unreachable", "exclude", "--index", "yoshikawa"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();
+    assert_eq!(v["resolution_mm"], 5.0);
+    assert_eq!(v["unreachable"], "exclude");
+    assert_eq!(v["index"], "yoshikawa");
+}
+
+#[test]
+fn bad_specs_exit_2_with_file_line_column() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[[part]]\nshape = \"sphere\"\nradius = -3.0\n[placement]\nposition = [0.0, 0.0, 150.0]\n").unwrap_or_else(|e| unreachable!("{e}"));
+    let path = bad.to_string_lossy().into_owned();
+    let (code, out, err) = muplace(&["evaluate", &path]);
+    assert_eq!(code, 2);
+    assert!(out.is_empty());
+    assert!(err.contains("bad.toml:3:10") && err.contains("part[1].radius") && err.contains("greater than 0"), "{err}");
+    let (code, _, err) = muplace(&["evaluate", "no-such-spec.toml"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no such file"), "{err}");
+    let (code, _, err) = muplace(&["evaluate", "examples"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("directory"), "{err}");
+    let (code, _, _) = muplace(&["evaluate", "examples/A2.toml", "--resolution", "abc"]);
+    assert_eq!(code, 2);
+    let (code, _, err) = muplace(&["evaluate", "examples/C.toml"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("needs a placement"), "{err}");
+}
+
+#[test]
+fn optimise_without_arguments_runs_the_built_in_shoulder() {
+    let (code, out, err) = muplace(&["optimise"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("<built-in shoulder>") && out.contains("glenohumeral") && out.contains("[placement]"), "{out}");
+    let (code, out, _) = muplace(&["optimise", "--json", "--budget", "3000"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();
+    for key in ["feasible", "baseline", "optimiser", "sensitivity", "mu_v", "placement"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["optimiser"]["seed"], 0);
+    assert!(v["mu_v"].as_f64() > v["baseline"]["mu_v"].as_f64());
+    assert_eq!(v["sensitivity"].as_array().map(Vec::len), Some(12));
+}
+
+#[test]
+fn out_files_are_written_whole() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
+    let out = dir.path().join("a2.json");
+    let path = out.to_string_lossy().into_owned();
+    let (code, stdout, _) = muplace(&["evaluate", "examples/A2.toml", "--json", "--out", &path]);
+    assert_eq!(code, 0);
+    let written = std::fs::read_to_string(&out).unwrap_or_default();
+    assert_eq!(written.trim(), stdout.trim());
+    let leftovers = std::fs::read_dir(dir.path()).map(Iterator::count).unwrap_or(0);
+    assert_eq!(leftovers, 1, "no temporary file is left behind");
+    let (code, _, _) = muplace(&["evaluate", "examples/A2.toml", "--out", "/nonexistent-folder/x.json"]);
+    assert_eq!(code, 1);
+}
