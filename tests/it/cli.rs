@@ -104,3 +104,34 @@ fn out_files_are_written_whole() {
     let (code, _, _) = muplace(&["evaluate", "examples/A2.toml", "--out", "/nonexistent-folder/x.json"]);
     assert_eq!(code, 1);
 }
+
+#[test]
+fn every_bad_spec_of_the_catalogue_exits_2_with_its_message() {
+    let dir = root().join("tests/bad-specs");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| unreachable!("{e}"))
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    for path in files {
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let command = if text.contains("[placement]") { "evaluate" } else { "optimise" };
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let out = Command::new(env!("CARGO_BIN_EXE_muplace"))
+            .args([command, &name, "--budget", "200"].into_iter().take(if command == "optimise" { 4 } else { 2 }))
+            .current_dir(&dir)
+            .output()
+            .unwrap_or_else(|e| unreachable!("{e}"));
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(out.stdout.is_empty(), "{name} printed on stdout");
+        // miette wraps long lines in a frame: compare with the frame and the wrapping taken out.
+        let stderr = String::from_utf8_lossy(&out.stderr).replace(['│', '×'], " ");
+        let flat = stderr.split_whitespace().collect::<Vec<_>>().join(" ");
+        for expected in text.lines().filter_map(|l| l.strip_prefix("# expect: ")) {
+            let expected = expected.split_whitespace().collect::<Vec<_>>().join(" ");
+            assert!(flat.contains(&expected), "{name}: stderr lacks `{expected}`:\n{stderr}");
+        }
+    }
+}

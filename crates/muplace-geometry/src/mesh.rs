@@ -96,6 +96,14 @@ impl MeshSolid {
                 )));
             }
         }
+        if let Some((a, b)) = first_self_intersection(&unique, &faces) {
+            let show = |t: [u32; 3]| t.map(|i| at(i));
+            return Err(not_closed(format!(
+                "it intersects itself: the triangles {:?} and {:?}, which share no vertex, cross or touch",
+                show(a),
+                show(b)
+            )));
+        }
         let signed_volume: f64 = faces
             .iter()
             .map(|t| {
@@ -202,4 +210,54 @@ pub fn load_mesh(path: &Path, scale: f64) -> Result<MeshSolid, GeometryError> {
         }
     };
     MeshSolid::new(vertices, triangles, &PathBuf::from(path))
+}
+
+/// The first pair of triangles that share no vertex yet intersect, by sweep and prune along X over their
+/// bounding boxes and parry's exact convex intersection test. Triangles that share a vertex are adjacent in a
+/// closed manifold and are not tested.
+fn first_self_intersection(vertices: &[[f64; 3]], faces: &[[u32; 3]]) -> Option<([u32; 3], [u32; 3])> {
+    use parry3d_f64::math::Pose;
+    use parry3d_f64::shape::Triangle;
+    let point = |i: u32| {
+        let v = vertices[i as usize];
+        PVector::new(v[0], v[1], v[2])
+    };
+    let boxes: Vec<([f64; 3], [f64; 3])> = faces
+        .iter()
+        .map(|t| {
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            for &i in t {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(vertices[i as usize][k]);
+                    hi[k] = hi[k].max(vertices[i as usize][k]);
+                }
+            }
+            (lo, hi)
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..faces.len()).collect();
+    order.sort_by(|&a, &b| boxes[a].0[0].total_cmp(&boxes[b].0[0]));
+    let identity = Pose::IDENTITY;
+    for (n, &a) in order.iter().enumerate() {
+        let (lo_a, hi_a) = boxes[a];
+        for &b in &order[n + 1..] {
+            let (lo_b, hi_b) = boxes[b];
+            if lo_b[0] > hi_a[0] {
+                break;
+            }
+            if lo_b[1] > hi_a[1] || lo_a[1] > hi_b[1] || lo_b[2] > hi_a[2] || lo_a[2] > hi_b[2] {
+                continue;
+            }
+            if faces[a].iter().any(|v| faces[b].contains(v)) {
+                continue;
+            }
+            let ta = Triangle::new(point(faces[a][0]), point(faces[a][1]), point(faces[a][2]));
+            let tb = Triangle::new(point(faces[b][0]), point(faces[b][1]), point(faces[b][2]));
+            if parry3d_f64::query::intersection_test(&identity, &ta, &identity, &tb).is_ok_and(|i| i.intersecting) {
+                return Some((faces[a], faces[b]));
+            }
+        }
+    }
+    None
 }

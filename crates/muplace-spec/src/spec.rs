@@ -509,10 +509,13 @@ impl Spec {
     /// [`SpecError::Spec`] for faults of the whole spec.
     pub fn from_toml(text: &str, file: &str, base: &Path) -> Result<Self, SpecError> {
         let source: Arc<str> = Arc::from(text);
-        let raw: RawSpec = toml::from_str(text).map_err(|e| SpecError::Syntax {
-            location: Location::new(file, text, e.span().unwrap_or(0..0)),
-            message: e.message().trim().to_owned(),
-            source_text: source.clone(),
+        let raw: RawSpec = toml::from_str(text).map_err(|e| {
+            let span = e.span().unwrap_or(0..0);
+            SpecError::Syntax {
+                location: Location::new(file, text, span.clone()),
+                message: readable_toml_message(e.message(), text, &span),
+                source_text: source.clone(),
+            }
         })?;
         let reader = Reader { file, source: &source, base };
         let (device, frame) = reader.device(raw.device.as_ref())?;
@@ -565,4 +568,31 @@ impl Spec {
         let optimise = reader.optimise(raw.optimise.as_ref())?;
         Ok(Self { file: file.to_owned(), device, frame, evaluate, workspace, placement, optimise, source })
     }
+}
+
+/// The TOML reader's message in the spec's words: Rust type names become what a user writes, and the key is
+/// named when the message does not say it (type errors point at the value only).
+fn readable_toml_message(message: &str, text: &str, span: &std::ops::Range<usize>) -> String {
+    let mut out = message.trim().to_owned();
+    for (rust, words) in [
+        ("expected f64", "expected a number"),
+        ("expected i64", "expected a whole number"),
+        ("expected u32", "expected a whole number"),
+        ("expected a string", "expected a quoted string"),
+        ("expected an array of length 3", "expected an array of three numbers, e.g. [0.0, 0.0, 0.0]"),
+        ("expected an array of length 2", "expected an array of two numbers, e.g. [-50.0, 55.0]"),
+    ] {
+        out = out.replace(rust, words);
+    }
+    if !out.contains('`') {
+        let line_start = text.get(..span.start.min(text.len())).and_then(|t| t.rfind('\n')).map_or(0, |i| i + 1);
+        let line = text.get(line_start..).and_then(|t| t.lines().next()).unwrap_or("");
+        if let Some((key, _)) = line.split_once('=') {
+            let key = key.trim().trim_start_matches('{').trim();
+            if !key.is_empty() && key.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-' || c == '.') {
+                out = format!("`{key}`: {out}");
+            }
+        }
+    }
+    out
 }

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The whole test suite: formatting, lints, Rust tests, docs, the Python wheel and its tests, quick benchmarks.
+# One release build serves the tests, the benchmarks and the wheel; clippy and rustdoc only type-check.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
+step() { printf '\n==> %s\n' "$*"; }
+start=$(date +%s)
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy (pedantic, -D warnings)"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+step "cargo test --release"
+cargo test --workspace --release --locked --exclude muplace-py
+
+step "cargo doc (no warnings)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
+
+step "Python: build the wheel into a fresh venv, pytest, stubtest"
+bash scripts/test-python.sh
+
+step "criterion benchmarks, quick mode"
+bash scripts/bench-quick.sh
+
+printf '\nall checks passed in %ss\n' "$(( $(date +%s) - start ))"
