@@ -1,0 +1,233 @@
+//! `muplace.Device`: batch kinematics and manipulability of a PHANToM-family device.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use muplace_core::{Device as _, JointAngles, ManipulabilityIndex, PhantomDevice, Point, UserFrame, evaluate_points};
+use numpy::{PyArray1, PyArray2, PyArray3};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use rayon::prelude::*;
+
+use crate::arrays::{flags, matrices, matrix, rows, triples, vector};
+use crate::errors::{SpecError, spec_error};
+use crate::results::quoted;
+
+/// μ and reachability arrays.
+type MuReachable<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>);
+/// Joint-angle and success arrays.
+type JointsOk<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<bool>>);
+
+/// Below this many rows a batch runs on the calling thread.
+const PARALLEL_THRESHOLD: usize = 4096;
+
+/// Apply `f` to every row, in parallel for large batches; the output is in input order.
+fn map_rows<T: Send>(input: &[[f64; 3]], f: impl Fn(&[f64; 3]) -> T + Sync + Send) -> Vec<T> {
+    if input.len() < PARALLEL_THRESHOLD {
+        input.iter().map(f).collect()
+    } else {
+        input.par_iter().with_min_len(1024).map(f).collect()
+    }
+}
+
+/// A manipulability index from its name.
+pub(crate) fn parse_index(name: &str) -> PyResult<ManipulabilityIndex> {
+    name.parse().map_err(|e: muplace_core::CoreError| {
+        PyValueError::new_err(format!("{e}; use \"inverse-condition\", \"yoshikawa\" or \"min-singular-value\""))
+    })
+}
+
+/// A PHANToM-family device: the built-in `phantom-omni`, or a custom one from a spec's `[device]` table.
+/// Points are millimetres in the device's user frame (the `origin` of its `[device]` table; the kinematic frame
+/// of a built-in device), joint angles are degrees.
+#[pyclass(frozen, eq, module = "muplace._muplace")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct Device {
+    pub(crate) inner: Arc<PhantomDevice>,
+    pub(crate) frame: UserFrame,
+}
+
+#[pymethods]
+impl Device {
+    /// A built-in device by name.
+    #[new]
+    #[pyo3(signature = (name = "phantom-omni"))]
+    fn new(name: &str) -> PyResult<Self> {
+        let inner = PhantomDevice::builtin(name).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(Self { inner: Arc::new(inner), frame: UserFrame::default() })
+    }
+
+    /// The device of a TOML text with a `[device]` table (as in a spec file; other tables are checked too).
+    #[staticmethod]
+    #[pyo3(signature = (text, name = "<string>"))]
+    fn from_toml(py: Python<'_>, text: &str, name: &str) -> PyResult<Self> {
+        // Reuse the spec reader, so that the device is validated and located exactly as in a spec file. A spec
+        // needs a [[part]]: when the text has none, a dummy one is appended after the text (locations in the
+        // text are unchanged). Text that is not TOML goes to the reader as it is, for its located message.
+        let table = text.parse::<toml::Table>().ok();
+        let has_part = table.as_ref().is_none_or(|t| t.contains_key("part"));
+        let has_device = table.as_ref().is_none_or(|t| t.contains_key("device"));
+        let full = if has_part {
+            text.to_owned()
+        } else {
+            format!("{text}\n[[part]]\nshape = \"box\"\nsize = [1.0, 1.0, 1.0]\n")
+        };
+        let spec = muplace_spec::Spec::from_toml(&full, name, Path::new(".")).map_err(|e| spec_error(py, &e))?;
+        if !has_device {
+            return Err(SpecError::new_err(format!(
+                "{name}: the text has no [device] table; add one, e.g. [device] model = \"phantom-omni\""
+            )));
+        }
+        Ok(Self { inner: spec.device.clone(), frame: spec.frame })
+    }
+
+    /// The model name.
+    #[getter]
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    /// Crank length l1, mm.
+    #[getter]
+    fn l1(&self) -> f64 {
+        self.inner.params().l1
+    }
+
+    /// Connecting-rod length l2, mm.
+    #[getter]
+    fn l2(&self) -> f64 {
+        self.inner.params().l2
+    }
+
+    /// Yaw range (min, max), degrees.
+    #[getter]
+    fn theta1(&self) -> (f64, f64) {
+        let [lo, hi] = self.inner.params().theta1_deg;
+        (lo, hi)
+    }
+
+    /// The θ2 knots of the limit table, degrees.
+    #[getter]
+    fn theta2(&self) -> Vec<f64> {
+        self.inner.params().limits.theta2_deg()
+    }
+
+    /// The θ3 lower limits at the knots, degrees.
+    #[getter]
+    fn theta3_min(&self) -> Vec<f64> {
+        self.inner.params().limits.theta3_min_deg()
+    }
+
+    /// The θ3 upper limits at the knots, degrees.
+    #[getter]
+    fn theta3_max(&self) -> Vec<f64> {
+        self.inner.params().limits.theta3_max_deg()
+    }
+
+    /// The range (min, max) of each joint, degrees (θ3: the envelope over θ2).
+    #[getter]
+    fn joint_ranges(&self) -> Vec<(f64, f64)> {
+        self.inner.joint_ranges().iter().map(|r| (r.min_deg, r.max_deg)).collect()
+    }
+
+    /// Where the user frame's origin lies in the kinematic frame, mm.
+    #[getter]
+    fn origin(&self) -> (f64, f64, f64) {
+        let [x, y, z] = self.frame.origin_mm();
+        (x, y, z)
+    }
+
+    /// μ and reachability at `points` ((N, 3) mm): μ is NaN where the chain cannot reach at all.
+    #[pyo3(signature = (points, index = "inverse-condition"))]
+    fn manipulability<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        index: &str,
+    ) -> PyResult<MuReachable<'py>> {
+        let index = parse_index(index)?;
+        let array = triples(points, "points")?;
+        let view = array.as_array();
+        let (mu, reachable): (Vec<f64>, Vec<bool>) = py.detach(|| {
+            let points: Vec<Point> = rows(&view).into_iter().map(Point::from).collect();
+            evaluate_points(self.inner.as_ref(), &self.frame, index, &points)
+                .into_iter()
+                .map(|p| (p.mu, p.reachable))
+                .unzip()
+        });
+        Ok((vector(py, mu), flags(py, reachable)))
+    }
+
+    /// Inverse kinematics (SPEC §1, sign fixed) at `points` ((N, 3) mm): joint angles (N, 3) in degrees, NaN
+    /// where `ok` is false (the chain cannot reach the point). Limits are not applied: see `within_limits`.
+    fn ik<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<JointsOk<'py>> {
+        let array = triples(points, "points")?;
+        let view = array.as_array();
+        let (joints, ok): (Vec<[f64; 3]>, Vec<bool>) = py.detach(|| {
+            let input = rows(&view);
+            map_rows(&input, |p| match self.inner.inverse(&self.frame.to_device(&Point::from(*p))) {
+                Some(q) => (q.degrees(), true),
+                None => ([f64::NAN; 3], false),
+            })
+            .into_iter()
+            .unzip()
+        });
+        Ok((matrix(py, &joints)?, flags(py, ok)))
+    }
+
+    /// Forward kinematics: the points (N, 3) mm of joint angles `joints_deg` ((N, 3) degrees).
+    fn fk<'py>(&self, py: Python<'py>, joints_deg: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let array = triples(joints_deg, "joints_deg")?;
+        let view = array.as_array();
+        let points: Vec<[f64; 3]> = py.detach(|| {
+            let input = rows(&view);
+            map_rows(&input, |q| self.frame.to_user(&self.inner.forward(&JointAngles::from_degrees(*q))).coords.into())
+        });
+        matrix(py, &points)
+    }
+
+    /// The translational Jacobian ∂(x, y, z)/∂θ at `joints_deg` ((N, 3) degrees): (N, 3, 3), mm/rad.
+    fn jacobian<'py>(&self, py: Python<'py>, joints_deg: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let array = triples(joints_deg, "joints_deg")?;
+        let view = array.as_array();
+        let blocks: Vec<[[f64; 3]; 3]> = py.detach(|| {
+            let input = rows(&view);
+            map_rows(&input, |q| {
+                let j = self.inner.jacobian(&JointAngles::from_degrees(*q));
+                [0, 1, 2].map(|r| [j[(r, 0)], j[(r, 1)], j[(r, 2)]])
+            })
+        });
+        matrices(py, &blocks)
+    }
+
+    /// Whether each row of `joints_deg` ((N, 3) degrees) respects every joint limit: (N,) bool.
+    fn within_limits<'py>(
+        &self,
+        py: Python<'py>,
+        joints_deg: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let array = triples(joints_deg, "joints_deg")?;
+        let view = array.as_array();
+        let ok: Vec<bool> = py.detach(|| {
+            let input = rows(&view);
+            map_rows(&input, |q| self.inner.within_limits(&JointAngles::from_degrees(*q)))
+        });
+        Ok(flags(py, ok))
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        let [ox, oy, oz] = self.frame.origin_mm();
+        if [ox, oy, oz].iter().all(|v| *v == 0.0) {
+            format!("Device({}, l1={:?}, l2={:?})", quoted(&p.name), p.l1, p.l2)
+        } else {
+            format!("Device({}, l1={:?}, l2={:?}, origin=({ox:?}, {oy:?}, {oz:?}))", quoted(&p.name), p.l1, p.l2)
+        }
+    }
+}
+
+/// The names of the built-in devices.
+#[pyfunction]
+pub(crate) fn builtin_devices() -> Vec<String> {
+    muplace_core::builtin_devices().iter().map(|d| d.name().to_owned()).collect()
+}

@@ -1,0 +1,53 @@
+//! # muplace-py: the Python binding of muplace (`import muplace`)
+//!
+//! A thin pyo3 + numpy layer over the Rust library, built by maturin into the extension module
+//! `muplace._muplace` (one abi3 wheel for CPython ≥ 3.9) and re-exported by the pure-Python package `muplace`.
+//! Every number comes from the same code as the CLI, so results are identical to the last digit.
+//!
+//! ## Design
+//! - `device`: `muplace.Device`, a PHANToM-family device (built-in or a spec's `[device]` table) with batch
+//!   kinematics and manipulability on `(N, 3)` float64 arrays of any memory order and stride. Points are in the
+//!   device's user frame (the `[device] origin` of its TOML; the kinematic frame for a built-in device).
+//! - `spec`: `muplace.Spec`, a validated spec file, with `evaluate`, `optimise` and `samples`.
+//! - `results`: the result objects. Each keeps the Rust report (`muplace_spec::EvaluationReport`,
+//!   `OptimisationReport`): its attributes are the report's fields converted on access, and `to_dict()` is the
+//!   report serialised by serde_json and parsed by Python's `json` module — the same text path as
+//!   `muplace … --json`, so the dict equals `json.loads` of the CLI's output exactly.
+//! - `errors`: `muplace.MuplaceError` and its subclass `muplace.SpecError` (input faults, with the CLI's message
+//!   and, where known, `file`, `line`, `column` and `key` attributes). Invalid arguments raise `ValueError`.
+//! - Long calls run with the GIL released (`Python::detach`); `optimise` re-attaches between generations
+//!   to call the progress callback and to check for Ctrl-C, which cancels the search and raises
+//!   `KeyboardInterrupt`. Nothing unwraps: every failure becomes a Python exception.
+
+mod arrays;
+mod device;
+mod errors;
+mod results;
+mod spec;
+
+use pyo3::prelude::*;
+
+/// The extension module `muplace._muplace`.
+#[pymodule]
+#[pyo3(name = "_muplace")]
+fn muplace_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MuplaceError", py.get_type::<errors::MuplaceError>())?;
+    let spec_error = py.get_type::<errors::SpecError>();
+    for attribute in errors::SPEC_ERROR_ATTRIBUTES {
+        spec_error.setattr(attribute, py.None())?;
+    }
+    m.add("SpecError", spec_error)?;
+    m.add_class::<device::Device>()?;
+    m.add_class::<spec::Spec>()?;
+    m.add_class::<results::Evaluation>()?;
+    m.add_class::<results::Optimisation>()?;
+    m.add_class::<results::Placement>()?;
+    m.add_class::<results::Part>()?;
+    m.add_class::<results::Histogram>()?;
+    m.add_class::<results::OptimiserInfo>()?;
+    m.add_class::<results::Sensitivity>()?;
+    m.add_function(wrap_pyfunction!(device::builtin_devices, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,259 @@
+//! `muplace.Spec`: a validated spec file, evaluated and optimised as the CLI does.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use muplace_geometry::{Placement as GeometryPlacement, Unreachable};
+use muplace_spec::{EvaluateOverrides, GenerationRecord, MAX_BUDGET, OptimiseOverrides};
+use nalgebra::{Quaternion, UnitQuaternion};
+use numpy::PyArray2;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::arrays::matrix;
+use crate::device::{Device, parse_index};
+use crate::errors::spec_error;
+use crate::results::{Evaluation, Optimisation, Placement, quoted};
+
+/// How often `optimise` re-attaches to Python between generations, to call `progress` and check for Ctrl-C.
+const ATTACH_INTERVAL: Duration = Duration::from_millis(50);
+
+fn parse_unreachable(name: &str) -> PyResult<Unreachable> {
+    match name {
+        "zero" => Ok(Unreachable::Zero),
+        "exclude" => Ok(Unreachable::Exclude),
+        other => {
+            Err(PyValueError::new_err(format!("unknown unreachable policy \"{other}\"; use \"zero\" or \"exclude\"")))
+        }
+    }
+}
+
+fn finite<const N: usize>(values: [f64; N], name: &str) -> PyResult<[f64; N]> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(values)
+    } else {
+        Err(PyValueError::new_err(format!("`{name}` must hold finite numbers, found {values:?}")))
+    }
+}
+
+/// The unit quaternion of `[w, x, y, z]` (normalised; zero and non-finite refused).
+fn unit_quaternion(wxyz: [f64; 4]) -> PyResult<UnitQuaternion<f64>> {
+    let [w, x, y, z] = finite(wxyz, "quaternion_wxyz")?;
+    let norm = (w * w + x * x + y * y + z * z).sqrt();
+    if !(norm > 1e-12 && norm.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "`quaternion_wxyz` must be a non-zero quaternion [w, x, y, z] (it is normalised), found {wxyz:?}"
+        )));
+    }
+    Ok(UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)))
+}
+
+/// A spec file (SPEC §4), parsed and validated: an effective workspace, a device and settings.
+#[pyclass(frozen, module = "muplace._muplace")]
+pub struct Spec {
+    inner: Arc<muplace_spec::Spec>,
+}
+
+impl Spec {
+    /// The overrides of one call, the placement from `position` / `quaternion_wxyz` over the spec's own.
+    fn overrides(
+        &self,
+        position: Option<[f64; 3]>,
+        quaternion_wxyz: Option<[f64; 4]>,
+        resolution: Option<f64>,
+        unreachable: Option<&str>,
+        index: Option<&str>,
+    ) -> PyResult<EvaluateOverrides> {
+        let rotation = quaternion_wxyz.map(unit_quaternion).transpose()?;
+        let position = position.map(|p| finite(p, "position")).transpose()?;
+        let own = self.inner.placement;
+        let placement = match (position, rotation) {
+            (None, None) => None,
+            (Some(p), r) => {
+                Some(GeometryPlacement::new(p, r.or(own.map(|o| o.rotation)).unwrap_or_else(UnitQuaternion::identity)))
+            }
+            // A rotation alone turns the spec's own placement; without one, the spec's error says what is missing.
+            (None, Some(r)) => own.map(|o| GeometryPlacement { rotation: r, ..o }),
+        };
+        Ok(EvaluateOverrides {
+            resolution_mm: resolution,
+            unreachable: unreachable.map(parse_unreachable).transpose()?,
+            index: index.map(parse_index).transpose()?,
+            placement,
+        })
+    }
+}
+
+#[pymethods]
+impl Spec {
+    /// Read and validate a spec file (mesh paths are relative to its folder).
+    #[staticmethod]
+    fn from_file(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let spec = py.detach(move || muplace_spec::Spec::from_file(&path)).map_err(|e| spec_error(py, &e))?;
+        Ok(Self { inner: Arc::new(spec) })
+    }
+
+    /// Parse and validate spec text. `base_dir` is the folder mesh paths are relative to (default: the current
+    /// folder); `name` names the text in messages.
+    #[staticmethod]
+    #[pyo3(signature = (text, base_dir = None, name = "<string>"))]
+    fn from_toml(py: Python<'_>, text: &str, base_dir: Option<PathBuf>, name: &str) -> PyResult<Self> {
+        let base = base_dir.unwrap_or_else(|| PathBuf::from("."));
+        let spec = py.detach(|| muplace_spec::Spec::from_toml(text, name, &base)).map_err(|e| spec_error(py, &e))?;
+        Ok(Self { inner: Arc::new(spec) })
+    }
+
+    /// The file's name, as used in messages.
+    #[getter]
+    fn file(&self) -> &str {
+        &self.inner.file
+    }
+
+    /// The spec's device, in the spec's user frame.
+    #[getter]
+    fn device(&self) -> Device {
+        Device { inner: self.inner.device.clone(), frame: self.inner.frame }
+    }
+
+    /// The spec's own `[placement]`, or None.
+    #[getter]
+    fn placement(&self) -> Option<Placement> {
+        self.inner.placement.as_ref().map(|p| Placement { report: p.into() })
+    }
+
+    /// `[evaluate] index`.
+    #[getter]
+    fn index(&self) -> &'static str {
+        self.inner.evaluate.index.name()
+    }
+
+    /// `[evaluate] resolution`, mm.
+    #[getter]
+    fn resolution_mm(&self) -> f64 {
+        self.inner.evaluate.resolution_mm
+    }
+
+    /// `[evaluate] unreachable`.
+    #[getter]
+    fn unreachable(&self) -> &'static str {
+        self.inner.evaluate.unreachable.name()
+    }
+
+    /// `[evaluate] bands` (0: continuous).
+    #[getter]
+    fn bands(&self) -> u32 {
+        self.inner.evaluate.bands
+    }
+
+    /// The source text.
+    #[getter]
+    fn source(&self) -> &str {
+        &self.inner.source
+    }
+
+    /// Evaluate a placement, as `muplace evaluate` does. `position` (mm, user frame) and `quaternion_wxyz`
+    /// override the spec's `[placement]` (a missing part is taken from it; identity rotation without one).
+    #[pyo3(signature = (position = None, quaternion_wxyz = None, resolution = None, unreachable = None, index = None))]
+    fn evaluate(
+        &self,
+        py: Python<'_>,
+        position: Option<[f64; 3]>,
+        quaternion_wxyz: Option<[f64; 4]>,
+        resolution: Option<f64>,
+        unreachable: Option<&str>,
+        index: Option<&str>,
+    ) -> PyResult<Evaluation> {
+        let overrides = self.overrides(position, quaternion_wxyz, resolution, unreachable, index)?;
+        let spec = &self.inner;
+        let report = py.detach(|| spec.evaluate(&overrides)).map_err(|e| spec_error(py, &e))?;
+        let placement =
+            overrides.placement.or(spec.placement).ok_or_else(|| crate::errors::internal("no placement"))?;
+        Ok(Evaluation::new(report, spec.clone(), placement, overrides))
+    }
+
+    /// Optimise the placement, as `muplace optimise` does. `progress(evaluations, best_objective)` is called
+    /// between generations (after the first, at most every 50 ms); an exception in it (or Ctrl-C) stops the
+    /// search and propagates.
+    #[pyo3(signature = (seed = None, budget = None, resolution = None, progress = None, unreachable = None, index = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn optimise(
+        &self,
+        py: Python<'_>,
+        seed: Option<u64>,
+        budget: Option<u64>,
+        resolution: Option<f64>,
+        progress: Option<&Bound<'_, PyAny>>,
+        unreachable: Option<&str>,
+        index: Option<&str>,
+    ) -> PyResult<Py<Optimisation>> {
+        if progress.is_some_and(|callback| !callback.is_callable()) {
+            return Err(PyTypeError::new_err("`progress` must be callable(evaluations, best_mu_v) or None"));
+        }
+        if let Some(b) = budget.filter(|b| !(1..=MAX_BUDGET).contains(b)) {
+            return Err(PyValueError::new_err(format!(
+                "`budget` must be a number of evaluations in [1, {MAX_BUDGET}], found {b}"
+            )));
+        }
+        let progress: Option<Py<PyAny>> = progress.map(|callback| callback.clone().unbind());
+        let evaluate = self.overrides(None, None, resolution, unreachable, index)?;
+        let cancel = Arc::new(AtomicBool::new(false));
+        let overrides = OptimiseOverrides { evaluate, seed, budget, cancel: Some(cancel.clone()) };
+        let spec = &self.inner;
+        let mut failure: Option<PyErr> = None;
+        let mut last_attach: Option<Instant> = None;
+        let outcome = py.detach(|| {
+            let mut observe = |record: &GenerationRecord| -> ControlFlow<()> {
+                // Generations take well under a millisecond, and attaching waits for any other busy Python thread
+                // to yield the GIL (up to its switch interval, 5 ms): re-attach after the first generation only
+                // once per ATTACH_INTERVAL.
+                if last_attach.is_some_and(|t| t.elapsed() < ATTACH_INTERVAL) {
+                    return ControlFlow::Continue(());
+                }
+                last_attach = Some(Instant::now());
+                Python::attach(|py| {
+                    let step = py.check_signals().and_then(|()| match &progress {
+                        Some(callback) => callback.call1(py, (record.evaluations, record.best_objective)).map(drop),
+                        None => Ok(()),
+                    });
+                    match step {
+                        Ok(()) => ControlFlow::Continue(()),
+                        Err(e) => {
+                            cancel.store(true, Ordering::SeqCst);
+                            failure = Some(e);
+                            ControlFlow::Break(())
+                        }
+                    }
+                })
+            };
+            spec.optimise(&overrides, &mut observe)
+        });
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        let optimised = outcome.map_err(|e| spec_error(py, &e))?;
+        Optimisation::create(py, optimised.report, spec, optimised.placement, evaluate)
+    }
+
+    /// The EW's sample points at `resolution` (default: the spec's), relative to the CG, EW axes, mm: (N, 3).
+    #[pyo3(signature = (resolution = None))]
+    fn samples<'py>(&self, py: Python<'py>, resolution: Option<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let spec = &self.inner;
+        let resolution = resolution.unwrap_or(spec.evaluate.resolution_mm);
+        let points =
+            py.detach(|| spec.sample(resolution).map(|s| s.relative_points())).map_err(|e| spec_error(py, &e))?;
+        matrix(py, &points)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Spec(file={}, device={}, parts={}, placement={})",
+            quoted(&self.inner.file),
+            quoted(muplace_core::Device::name(self.inner.device.as_ref())),
+            self.inner.workspace.parts().len(),
+            if self.inner.placement.is_some() { "yes" } else { "None" }
+        )
+    }
+}

@@ -1,0 +1,53 @@
+"""muplace: where should a virtual task's workspace sit inside a haptic device's reach?
+
+The Python binding of the muplace Rust library (SPEC §6). Everything is computed by the same code as the
+``muplace`` command-line tool, so results are identical to the last digit.
+
+>>> import numpy as np, muplace
+>>> dev = muplace.Device("phantom-omni")
+>>> mu, reachable = dev.manipulability(np.array([[0.0, 90.0, 150.0]]))
+>>> spec = muplace.Spec.from_toml('''
+... [[part]]
+... shape = "box"
+... size = [100.0, 100.0, 100.0]
+... [placement]
+... position = [-10.0, 94.0, 151.0]
+... ''')
+>>> ev = spec.evaluate(resolution=5.0)
+>>> ev.to_dict()["mu_v"] == ev.mu_v
+True
+
+See ``muplace/_muplace.pyi`` for the full, typed API.
+"""
+
+from muplace._muplace import (
+    Device,
+    Evaluation,
+    Histogram,
+    MuplaceError,
+    Optimisation,
+    OptimiserInfo,
+    Part,
+    Placement,
+    Sensitivity,
+    Spec,
+    SpecError,
+    __version__,
+    builtin_devices,
+)
+
+__all__ = [
+    "Device",
+    "Evaluation",
+    "Histogram",
+    "MuplaceError",
+    "Optimisation",
+    "OptimiserInfo",
+    "Part",
+    "Placement",
+    "Sensitivity",
+    "Spec",
+    "SpecError",
+    "__version__",
+    "builtin_devices",
+]

@@ -1,0 +1,382 @@
+"""Type stubs of the extension module ``muplace._muplace`` (written by hand; checked by ``mypy.stubtest``).
+
+Conventions (SPEC §1, §6):
+
+* Millimetres and degrees everywhere; the Jacobian is in mm/rad.
+* Batch arguments are ``(N, 3)`` float64 numpy arrays, C- or F-ordered, any stride (views and slices are read
+  without a copy). A numpy array of another shape or dtype raises ``ValueError`` naming the expected
+  ``(N, 3) float64``; a non-array (e.g. a list of triples) is converted with ``numpy.asarray(x, dtype=float64)``.
+* Points are in the device's *user frame*: the ``[device] origin`` of the TOML it came from (a built-in
+  ``Device(name)`` has origin 0, i.e. the kinematic frame). ``Spec.device`` is in the spec's user frame.
+* Errors: a bad spec raises ``SpecError`` with the CLI's message (``file:line:column: `key`: ...``); a failed
+  run raises ``MuplaceError`` (the base class of ``SpecError``); an invalid argument raises ``ValueError``
+  (or ``TypeError`` for a wrong type). Nothing panics into Python.
+* Long calls release the GIL. ``Spec.optimise`` re-acquires it between generations to call ``progress`` and
+  to check for Ctrl-C (which stops the search and raises ``KeyboardInterrupt``).
+
+Result objects: ``Evaluation`` and ``Optimisation`` expose the keys of ``muplace evaluate --json`` /
+``muplace optimise --json`` as read-only attributes. Nested objects are small frozen classes (``Placement``,
+``Part``, ``Histogram``, ``OptimiserInfo``, ``Sensitivity``) whose attributes are again the JSON keys; JSON
+arrays are Python lists. ``to_dict()`` returns exactly the JSON object (equal to ``json.loads`` of the CLI's
+output for the same spec and arguments; a NaN would be ``None`` there, as in the CLI's JSON).
+"""
+
+from collections.abc import Callable, Sequence
+from os import PathLike
+from typing import Any, ClassVar, final
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import disjoint_base
+
+__version__: str
+__all__ = [
+    "Device",
+    "Evaluation",
+    "Histogram",
+    "MuplaceError",
+    "Optimisation",
+    "OptimiserInfo",
+    "Part",
+    "Placement",
+    "Sensitivity",
+    "Spec",
+    "SpecError",
+    "__version__",
+    "builtin_devices",
+]
+
+_Float64Array = npt.NDArray[np.float64]
+_BoolArray = npt.NDArray[np.bool_]
+_Triples = npt.ArrayLike
+"""An ``(N, 3)`` float64 array (or anything ``numpy.asarray(x, dtype=float64)`` turns into one)."""
+
+class MuplaceError(Exception):
+    """A failure of muplace: the base class of its errors (a run that failed, not the input's fault)."""
+
+class SpecError(MuplaceError):
+    """A bad spec (or spec file), with the same message as the CLI.
+
+    ``file``, ``line`` (1-based), ``column`` (1-based, characters) and ``key`` (dotted, e.g. ``part[1].radius``)
+    say where, when known; otherwise they are ``None``.
+    """
+
+    file: str | None
+    line: int | None
+    column: int | None
+    key: str | None
+
+def builtin_devices() -> list[str]:
+    """The names of the built-in devices (``Device(name)`` accepts them)."""
+
+@final
+class Device:
+    """A PHANToM-family device (SPEC §1): the built-in ``phantom-omni`` or a custom one.
+
+    Two devices are equal when their parameters and user frames are.
+    """
+
+    def __new__(cls, name: str = "phantom-omni") -> Device:
+        """A built-in device by name; ``ValueError`` for an unknown name."""
+
+    @staticmethod
+    def from_toml(text: str, name: str = "<string>") -> Device:
+        """The device of a TOML text with a ``[device]`` table, validated as in a spec file.
+
+        The text may be a whole spec (its other tables are validated too) or just the ``[device]`` table.
+        ``name`` names the text in error messages. Raises ``SpecError`` for a bad table or no ``[device]``.
+        """
+
+    @property
+    def name(self) -> str:
+        """The model name (``"phantom"`` for a custom device)."""
+    @property
+    def l1(self) -> float:
+        """Crank length, mm."""
+    @property
+    def l2(self) -> float:
+        """Connecting-rod length, mm."""
+    @property
+    def theta1(self) -> tuple[float, float]:
+        """Yaw range (min, max), degrees."""
+    @property
+    def theta2(self) -> list[float]:
+        """The θ2 knots of the limit table, degrees."""
+    @property
+    def theta3_min(self) -> list[float]:
+        """The θ3 lower limits at the knots, degrees (linear in between)."""
+    @property
+    def theta3_max(self) -> list[float]:
+        """The θ3 upper limits at the knots, degrees (linear in between)."""
+    @property
+    def joint_ranges(self) -> list[tuple[float, float]]:
+        """The range (min, max) of each joint, degrees; for θ3 the envelope over θ2."""
+    @property
+    def origin(self) -> tuple[float, float, float]:
+        """Where the user frame's origin lies in the kinematic frame, mm."""
+
+    def manipulability(self, points: _Triples, index: str = "inverse-condition") -> tuple[_Float64Array, _BoolArray]:
+        """μ and reachability at ``points`` (N, 3), mm.
+
+        Returns ``(mu, reachable)``, both ``(N,)``. ``mu`` is the index at the inverse-kinematics solution (also
+        where it breaks a joint limit) and NaN where the chain cannot reach the point at all; ``reachable`` says
+        whether the point lies in the real workspace. ``index``: ``"inverse-condition"`` (σmin/σmax),
+        ``"yoshikawa"`` (σ1σ2σ3, mm³) or ``"min-singular-value"`` (σmin, mm/rad).
+        """
+
+    def ik(self, points: _Triples) -> tuple[_Float64Array, _BoolArray]:
+        """Inverse kinematics (SPEC §1, sign fixed) at ``points`` (N, 3), mm.
+
+        Returns ``(joints_deg, ok)``: ``(N, 3)`` degrees, NaN where ``ok`` is false (out of the chain's reach).
+        Joint limits are not applied: ``ok & within_limits(joints_deg)`` is the reachability.
+        """
+
+    def fk(self, joints_deg: _Triples) -> _Float64Array:
+        """Forward kinematics: the ``(N, 3)`` points (mm) of joint angles ``joints_deg`` (N, 3), degrees."""
+
+    def jacobian(self, joints_deg: _Triples) -> _Float64Array:
+        """The translational Jacobian ∂(x, y, z)/∂θ at ``joints_deg`` (N, 3), degrees: ``(N, 3, 3)``, mm/rad."""
+
+    def within_limits(self, joints_deg: _Triples) -> _BoolArray:
+        """Whether each row of ``joints_deg`` (N, 3), degrees, respects every joint limit: ``(N,)`` bool."""
+
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Placement:
+    """Where the EW sits: ``p_device = R·(p_ew − CG) + position`` (user frame, mm)."""
+
+    @property
+    def position_mm(self) -> list[float]:
+        """CG position ``[x, y, z]``, user frame, mm."""
+    @property
+    def quaternion_wxyz(self) -> list[float]:
+        """Rotation as a unit quaternion ``[w, x, y, z]``, w ≥ 0."""
+    @property
+    def rotation_matrix(self) -> list[list[float]]:
+        """Rotation matrix, list of rows."""
+    def to_toml(self) -> str:
+        """The placement as a ``[placement]`` table to paste into a spec."""
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object ``{position_mm, quaternion_wxyz, rotation_matrix}``."""
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Part:
+    """One named sub-workspace of the EW."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def mu_v(self) -> float: ...
+    @property
+    def reachable_fraction(self) -> float: ...
+    @property
+    def volume_mm3(self) -> float: ...
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object ``{name, mu_v, reachable_fraction, volume_mm3}``."""
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Histogram:
+    """Volume fractions of V_T by μ band: ``volume_fraction[k]`` lies in ``[edges[k], edges[k + 1])``."""
+
+    @property
+    def edges(self) -> list[float]: ...
+    @property
+    def volume_fraction(self) -> list[float]: ...
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object ``{edges, volume_fraction}``."""
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@disjoint_base
+class Evaluation:
+    """The evaluation of one placement: the attributes are the keys of ``muplace evaluate --json``.
+
+    ``sample_points``, ``sample_mu`` and ``sample_reachable`` are the per-sample arrays behind μ_v, for plotting:
+    computed on first access (with the GIL released), cached, read-only. With ``unreachable = "zero"``,
+    ``mu_v ≈ mean(where(sample_reachable, sample_mu, 0))`` (the report sums in a fixed chunked order).
+    """
+
+    @property
+    def device(self) -> str: ...
+    @property
+    def index(self) -> str: ...
+    @property
+    def unreachable(self) -> str: ...
+    @property
+    def resolution_mm(self) -> float: ...
+    @property
+    def placement(self) -> Placement: ...
+    @property
+    def mu_v(self) -> float:
+        """Volumetric average manipulability (SPEC §3)."""
+    @property
+    def mu_v_error(self) -> float:
+        """Estimated discretisation error of μ_v (difference to the sampling at twice the cell size)."""
+    @property
+    def reachable_fraction(self) -> float: ...
+    @property
+    def volume_mm3(self) -> float: ...
+    @property
+    def samples(self) -> int:
+        """The number of samples (the length of the sample arrays)."""
+    @property
+    def mu_min(self) -> float: ...
+    @property
+    def mu_p05(self) -> float: ...
+    @property
+    def mu_p50(self) -> float: ...
+    @property
+    def parts(self) -> list[Part]: ...
+    @property
+    def histogram(self) -> Histogram: ...
+    @property
+    def sample_points(self) -> _Float64Array:
+        """The sample points at this placement, user frame, mm: ``(samples, 3)``."""
+    @property
+    def sample_mu(self) -> _Float64Array:
+        """μ at each sample (banded when the spec sets ``bands``), NaN where the chain cannot reach: ``(samples,)``."""
+    @property
+    def sample_reachable(self) -> _BoolArray:
+        """Whether each sample lies in the real workspace: ``(samples,)`` bool."""
+    def to_dict(self) -> dict[str, Any]:
+        """Exactly the JSON object of ``muplace evaluate --json``."""
+
+@final
+class OptimiserInfo:
+    """How the optimiser ran (the ``optimiser`` object of ``optimise --json``)."""
+
+    @property
+    def method(self) -> str: ...
+    @property
+    def evaluations(self) -> int: ...
+    @property
+    def seconds(self) -> float: ...
+    @property
+    def restarts(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def converged(self) -> bool:
+        """Whether the search ended on its own convergence (False when stopped by budget, deadline or Ctrl-C)."""
+    def to_dict(self) -> dict[str, Any]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Sensitivity:
+    """μ_v after a small move of the optimum along one axis (±5 mm, ±5°)."""
+
+    @property
+    def axis(self) -> str: ...
+    @property
+    def step(self) -> float: ...
+    @property
+    def unit(self) -> str: ...
+    @property
+    def mu_v(self) -> float: ...
+    @property
+    def drop(self) -> float:
+        """μ_v(optimum) − μ_v(after the step)."""
+    def to_dict(self) -> dict[str, Any]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Optimisation(Evaluation):
+    """The best placement found: an ``Evaluation`` of it plus the keys that ``optimise --json`` adds."""
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the best placement meets ``min_reachable`` (and the tilt limit)."""
+    @property
+    def baseline(self) -> Evaluation | None:
+        """The evaluation of the spec's own ``[placement]``, or None."""
+    @property
+    def optimiser(self) -> OptimiserInfo: ...
+    @property
+    def sensitivity(self) -> list[Sensitivity]: ...
+    def to_dict(self) -> dict[str, Any]:
+        """Exactly the JSON object of ``muplace optimise --json`` (``optimiser.seconds`` is this run's time)."""
+
+@final
+class Spec:
+    """A spec file (SPEC §4), parsed and validated."""
+
+    @staticmethod
+    def from_file(path: str | PathLike[str]) -> Spec:
+        """Read and validate a spec file; mesh paths are relative to its folder. ``SpecError`` when bad."""
+    @staticmethod
+    def from_toml(text: str, base_dir: str | PathLike[str] | None = None, name: str = "<string>") -> Spec:
+        """Parse and validate spec text; ``base_dir`` (default ``"."``) anchors mesh paths, ``name`` names the
+        text in messages. ``SpecError`` when bad."""
+
+    @property
+    def file(self) -> str:
+        """The file's name as used in messages."""
+    @property
+    def device(self) -> Device:
+        """The spec's device, in the spec's user frame."""
+    @property
+    def placement(self) -> Placement | None:
+        """The spec's own ``[placement]``, or None."""
+    @property
+    def index(self) -> str: ...
+    @property
+    def resolution_mm(self) -> float: ...
+    @property
+    def unreachable(self) -> str: ...
+    @property
+    def bands(self) -> int: ...
+    @property
+    def source(self) -> str:
+        """The spec's TOML text."""
+
+    def evaluate(
+        self,
+        position: Sequence[float] | None = None,
+        quaternion_wxyz: Sequence[float] | None = None,
+        resolution: float | None = None,
+        unreachable: str | None = None,
+        index: str | None = None,
+    ) -> Evaluation:
+        """Evaluate a placement, as ``muplace evaluate`` does.
+
+        ``position`` (CG, user frame, mm) and ``quaternion_wxyz`` (normalised; zero refused) override the spec's
+        ``[placement]``; the part not given is taken from it (identity rotation when it has none). A spec without
+        ``[placement]`` needs ``position``. ``resolution`` (mm), ``unreachable`` (``"zero"`` | ``"exclude"``) and
+        ``index`` override ``[evaluate]``, as the CLI's flags do.
+        """
+
+    def optimise(
+        self,
+        seed: int | None = None,
+        budget: int | None = None,
+        resolution: float | None = None,
+        progress: Callable[[int, float], object] | None = None,
+        unreachable: str | None = None,
+        index: str | None = None,
+    ) -> Optimisation:
+        """Optimise the placement, as ``muplace optimise`` does (``seed``, ``budget``: the CLI's flags).
+
+        ``progress(evaluations, best_mu_v)`` is called between generations — after the first one, at most every
+        50 ms — with the evaluations so far (increasing) and the best objective of the current stage (μ_v,
+        penalised while infeasible; it can step down when the search moves from the coarse sampling to a finer
+        one). Its return value is ignored. If it raises, the search stops and the exception propagates. Ctrl-C
+        (checked as often) stops the search with ``KeyboardInterrupt``. The GIL is released in between.
+        """
+
+    def samples(self, resolution: float | None = None) -> _Float64Array:
+        """The EW's sample points at ``resolution`` (default: the spec's), relative to the CG, EW axes, mm:
+        ``(N, 3)``. ``Evaluation.sample_points`` are these, placed."""

@@ -1,0 +1,103 @@
+"""The service's OpenAPI document validates (openapi-spec-validator), and `muplace serve` serves it and answers
+`POST /v1/evaluate` with the bytes of `muplace evaluate --json`.
+
+Skips when openapi-spec-validator is not installed; the served checks skip when the CLI has no `serve`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+DOCUMENT = ROOT / "crates" / "muplace-service" / "assets" / "openapi.json"
+SHOULDER = ROOT / "examples" / "shoulder.toml"
+
+
+def test_the_openapi_document_validates() -> None:
+    validator = pytest.importorskip("openapi_spec_validator")
+    document = json.loads(DOCUMENT.read_text(encoding="utf-8"))
+    validator.validate(document)
+    assert document["openapi"].startswith("3.1")
+    for path in ["/v1/devices", "/v1/evaluate", "/v1/optimise", "/v1/jobs/{id}", "/v1/jobs/{id}/events", "/healthz"]:
+        assert path in document["paths"], path
+    assert "delete" in document["paths"]["/v1/jobs/{id}"]
+
+
+def _cli() -> Path | None:
+    env = os.environ.get("MUPLACE_CLI")
+    built = Path(env) if env else ROOT / "target" / "release" / "muplace"
+    return built if built.exists() else None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def service():
+    cli = _cli()
+    if cli is None:
+        pytest.skip("no muplace CLI: set MUPLACE_CLI or build it with cargo build --release")
+    if subprocess.run([str(cli), "serve", "--help"], capture_output=True, check=False).returncode != 0:
+        pytest.skip("this muplace has no `serve` subcommand")
+    port = _free_port()
+    process = subprocess.Popen([str(cli), "serve", "--addr", f"127.0.0.1:{port}"], stderr=subprocess.PIPE, text=True)
+    base = f"http://127.0.0.1:{port}"
+    start = time.monotonic()
+    while True:
+        try:
+            with urllib.request.urlopen(base + "/healthz", timeout=2) as r:
+                if r.status == 200:
+                    break
+        except (urllib.error.URLError, OSError):
+            pass
+        if process.poll() is not None or time.monotonic() - start > 30:
+            process.kill()
+            pytest.fail(f"`muplace serve` did not start: {process.stderr.read() if process.stderr else ''}")
+        time.sleep(0.1)
+    yield cli, base
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=30) == 0
+
+
+def test_the_served_document_is_the_validated_one(service) -> None:
+    _, base = service
+    with urllib.request.urlopen(base + "/v1/openapi.json", timeout=10) as r:
+        assert r.read().decode("utf-8") == DOCUMENT.read_text(encoding="utf-8")
+
+
+def test_evaluate_over_http_is_byte_for_byte_the_cli(service) -> None:
+    cli, base = service
+    request = urllib.request.Request(
+        base + "/v1/evaluate", data=SHOULDER.read_bytes(), headers={"Content-Type": "application/toml"}, method="POST"
+    )
+    with urllib.request.urlopen(request, timeout=60) as r:
+        served = r.read().decode("utf-8")
+    printed = subprocess.run([str(cli), "evaluate", str(SHOULDER), "--json"], capture_output=True, text=True, check=True)
+    assert served == printed.stdout
+
+
+def test_a_bad_spec_is_a_400_with_the_cli_message(service) -> None:
+    _, base = service
+    request = urllib.request.Request(
+        base + "/v1/evaluate", data=b'[[part]]\nshape = "sphere"\nradus = 3.0\n', headers={"Content-Type": "application/toml"},
+        method="POST",
+    )
+    with pytest.raises(urllib.error.HTTPError) as e:
+        urllib.request.urlopen(request, timeout=10)
+    assert e.value.code == 400
+    body = json.loads(e.value.read())
+    assert body["error"] == "bad_spec"
+    assert body["detail"].startswith("request.toml:3:1: unknown field `radus`")
