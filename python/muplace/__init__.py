@@ -35,6 +35,10 @@ from muplace._muplace import (
     __version__,
     builtin_devices,
 )
+from muplace.sweep import cases as sweep_cases
+from muplace.sweep import run_case as run_sweep_case
+from muplace.sweep import sweep
+from muplace.sweep import table as sweep_table
 
 __all__ = [
     "Device",
@@ -50,4 +54,8 @@ __all__ = [
     "SpecError",
     "__version__",
     "builtin_devices",
+    "run_sweep_case",
+    "sweep",
+    "sweep_cases",
+    "sweep_table",
 ]

@@ -44,6 +44,8 @@ __all__ = [
     "SpecError",
     "__version__",
     "builtin_devices",
+    "expand_sweep",
+    "run_sweep_case",
 ]
 
 _Float64Array = npt.NDArray[np.float64]
@@ -68,6 +70,19 @@ class SpecError(MuplaceError):
 
 def builtin_devices() -> list[str]:
     """The names of the built-in devices (``Device(name)`` accepts them)."""
+
+def expand_sweep(text: str, base_dir: str | PathLike[str] | None = None, name: str = "<string>") -> list[dict[str, Any]]:
+    """The cases of a sweep file's text (docs/sweeps.md), every case's spec validated.
+
+    Each case is a dict: ``case`` (int, from 0), ``case_id`` (str), ``name`` (str), ``run`` (``"optimise"`` or
+    ``"evaluate"``), ``values`` (dict of the varied keys in column order, None where a case sets none), ``spec``
+    (the case's spec TOML) and ``base_dir`` (str). ``base_dir`` is the folder that a ``base`` path is relative
+    to (default: the current folder). A bad sweep or case raises ``SpecError``.
+    """
+
+def run_sweep_case(case: dict[str, Any]) -> dict[str, Any]:
+    """Run one case of ``expand_sweep``: its row (``case``, ``case_id``, the values, then the results), the row
+    ``muplace sweep`` writes for it. Releases the GIL; Ctrl-C stops it with ``KeyboardInterrupt``."""
 
 @final
 class Device:

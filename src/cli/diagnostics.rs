@@ -43,12 +43,17 @@ impl Failure {
         Self { code: 1, report: Report::new(Plain { message: e.to_string(), help: None }) }
     }
 
-    /// A file that could not be written (exit 1).
-    pub fn io(path: &Path, e: &std::io::Error) -> Self {
+    /// A file that could not be read or written (exit 1).
+    pub fn io(path: &Path, e: &dyn std::fmt::Display) -> Self {
+        Self { code: 1, report: Report::new(Plain { message: format!("`{}`: {e}", path.display()), help: None }) }
+    }
+
+    /// A file that could not be written (exit 1); `e` already names the file.
+    pub fn write(e: &dyn std::fmt::Display) -> Self {
         Self {
             code: 1,
             report: Report::new(Plain {
-                message: format!("cannot write `{}`: {e}", path.display()),
+                message: e.to_string(),
                 help: Some("check that the folder exists and is writable".to_owned()),
             }),
         }

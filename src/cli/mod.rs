@@ -1,7 +1,10 @@
 //! Commands of the `muplace` tool.
 
 mod diagnostics;
+mod figures;
 mod output;
+mod recording;
+mod sweep;
 mod tables;
 
 use std::ops::ControlFlow;
@@ -10,7 +13,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, Subcommand, ValueEnum};
-use muplace_core::{Device, ManipulabilityIndex, PhantomDevice, RealWorkspace, UserFrame, builtin_devices};
+use muplace_core::{Device, ManipulabilityIndex, PhantomDevice, RealWorkspace, UserFrame};
 use muplace_geometry::Unreachable;
 use muplace_spec::{EvaluateOverrides, OptimiseOverrides, Spec};
 
@@ -65,6 +68,12 @@ struct EvaluateFlags {
     /// Also write the JSON object to FILE (atomically).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Draw the EW at its placement to a PNG: three μ slices through its CG, its μ histogram and the numbers.
+    #[arg(long, value_name = "FILE")]
+    png: Option<PathBuf>,
+    /// Write an MCAP recording (Foxglove schemas): RW and EW point clouds by μ, frames, the search, the result.
+    #[arg(long, value_name = "FILE")]
+    mcap: Option<PathBuf>,
 }
 
 impl EvaluateFlags {
@@ -103,6 +112,15 @@ enum Command {
         /// Sample spacing of the summary, mm.
         #[arg(long, value_name = "MM", default_value_t = 1.0)]
         spacing: f64,
+        /// Draw the μ map of a plane to a PNG (iso-μ contours, RW boundary, colour bar).
+        #[arg(long, value_name = "FILE")]
+        png: Option<PathBuf>,
+        /// The plane of the PNG, user frame: `x=0` (the paper's Fig. 2–3), or `y=MM`, `z=MM`.
+        #[arg(long, value_name = "AXIS=MM", default_value = "x=0")]
+        plane: figures::Plane,
+        /// Write an MCAP recording (Foxglove schemas): the RW as a point cloud coloured by μ.
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
     },
     /// Score the placement of a spec's effective workspace.
     Evaluate {
@@ -125,6 +143,18 @@ enum Command {
         #[arg(long)]
         budget: Option<u64>,
     },
+    /// Run every case of a sweep file (a base spec and keys to vary) and write one row per case (docs/sweeps.md).
+    Sweep(sweep::SweepArgs),
+    /// Serve the HTTP JSON API and the web page (SPEC §6 HTTP; docs/service.md).
+    Serve {
+        /// Address to listen on.
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        addr: std::net::SocketAddr,
+    },
+}
+
+fn serve(addr: std::net::SocketAddr) -> Result<(), Failure> {
+    muplace_service::run(addr, muplace_service::ServiceConfig::default()).map_err(Failure::internal)
 }
 
 /// Run the parsed command.
@@ -134,9 +164,13 @@ enum Command {
 pub fn run(args: Args) -> Result<(), Failure> {
     match args.command {
         Command::Devices { json } => devices(json),
-        Command::Map { json, spec, index, spacing } => map(json, spec.as_deref(), index.into(), spacing),
+        Command::Map { json, spec, index, spacing, png, plane, mcap } => {
+            map(json, spec.as_deref(), index.into(), spacing, &MapOutputs { png, plane, mcap })
+        }
         Command::Evaluate { spec, flags } => evaluate(&spec, &flags),
         Command::Optimise { spec, flags, seed, budget } => optimise(spec.as_deref(), &flags, seed, budget),
+        Command::Sweep(args) => sweep::run(&args),
+        Command::Serve { addr } => serve(addr),
     }
 }
 
@@ -145,24 +179,30 @@ fn load(path: &Path) -> Result<Spec, Failure> {
 }
 
 fn devices(json: bool) -> Result<(), Failure> {
-    let listing: Vec<serde_json::Value> = builtin_devices()
-        .iter()
-        .map(|d| {
-            let rw = RealWorkspace::analyse(d, &UserFrame::default(), ManipulabilityIndex::InverseCondition, 1.0);
-            tables::device_json(d, &rw)
-        })
-        .collect();
+    let listing = muplace_spec::device_listing();
     if json {
-        output::print_json(&serde_json::json!({ "devices": listing }))
+        output::print_json(&listing)
     } else {
-        for d in &listing {
+        for d in listing["devices"].as_array().into_iter().flatten() {
             print!("{}", tables::device_table(d));
         }
         Ok(())
     }
 }
 
-fn map(json: bool, spec: Option<&Path>, index: ManipulabilityIndex, spacing: f64) -> Result<(), Failure> {
+struct MapOutputs {
+    png: Option<PathBuf>,
+    plane: figures::Plane,
+    mcap: Option<PathBuf>,
+}
+
+fn map(
+    json: bool,
+    spec: Option<&Path>,
+    index: ManipulabilityIndex,
+    spacing: f64,
+    outputs: &MapOutputs,
+) -> Result<(), Failure> {
     if !(spacing.is_finite() && spacing > 0.0) {
         return Err(Failure::usage(format!("--spacing must be a number of mm greater than 0, found {spacing}")));
     }
@@ -175,6 +215,12 @@ fn map(json: bool, spec: Option<&Path>, index: ManipulabilityIndex, spacing: f64
     };
     let rw = RealWorkspace::analyse(device.as_ref(), &frame, index, spacing);
     let value = tables::map_json(device.name(), &rw);
+    if let Some(png) = &outputs.png {
+        figures::map_png(png, &device, &frame, index, outputs.plane)?;
+    }
+    if let Some(mcap) = &outputs.mcap {
+        recording::map_mcap(mcap, &device, &frame, index, &value)?;
+    }
     if json {
         output::print_json(&value)
     } else {
@@ -188,6 +234,16 @@ fn evaluate(path: &Path, flags: &EvaluateFlags) -> Result<(), Failure> {
     let report = spec.evaluate(&flags.overrides()).map_err(Failure::from)?;
     if let Some(out) = &flags.out {
         output::write_json(out, &report)?;
+    }
+    if let (Some(placement), true) = (spec.placement, flags.png.is_some() || flags.mcap.is_some()) {
+        let placed = figures::Placed::new(&spec, &flags.overrides(), placement)?;
+        if let Some(png) = &flags.png {
+            figures::placement_png(png, &placed, &report, None)?;
+        }
+        if let Some(mcap) = &flags.mcap {
+            let result = serde_json::to_value(&report).map_err(Failure::internal)?;
+            recording::placement_mcap(mcap, &placed, &result, None)?;
+        }
     }
     if flags.json {
         output::print_json(&report)
@@ -212,6 +268,8 @@ fn optimise(path: Option<&Path>, flags: &EvaluateFlags, seed: Option<u64>, budge
             std::process::exit(130);
         }
     });
+    figures::check_target(flags.png.as_deref())?;
+    figures::check_target(flags.mcap.as_deref())?;
     let overrides = OptimiseOverrides { evaluate: flags.overrides(), seed, budget, cancel: Some(cancel) };
     let total = budget.or(spec.optimise.budget).map_or(muplace_spec::DEFAULT_BUDGET, |b| b as usize)
         + muplace_spec::DEFAULT_REFINE_BUDGET
@@ -233,6 +291,16 @@ fn optimise(path: Option<&Path>, flags: &EvaluateFlags, seed: Option<u64>, budge
     let optimised = outcome.map_err(Failure::from)?;
     if let Some(out) = &flags.out {
         output::write_json(out, &optimised.report)?;
+    }
+    if flags.png.is_some() || flags.mcap.is_some() {
+        let placed = figures::Placed::new(&spec, &flags.overrides(), optimised.placement)?;
+        if let Some(png) = &flags.png {
+            figures::placement_png(png, &placed, &optimised.report.best, Some(&optimised.report))?;
+        }
+        if let Some(mcap) = &flags.mcap {
+            let result = serde_json::to_value(&optimised.report).map_err(Failure::internal)?;
+            recording::placement_mcap(mcap, &placed, &result, Some(&optimised.history))?;
+        }
     }
     if flags.json {
         output::print_json(&optimised.report)

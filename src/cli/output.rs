@@ -12,19 +12,9 @@ pub fn print_json(value: &impl serde::Serialize) -> Result<(), Failure> {
     writeln!(stdout, "{text}").map_err(Failure::internal)
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same folder, then a rename, so that an
-/// interrupted run leaves the old file or none.
+/// Write `bytes` to `path` atomically (temporary file, then rename): an interrupted run leaves the old file or none.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let fail = |e: std::io::Error| Failure::io(path, &e);
-    let mut file = tempfile::NamedTempFile::new_in(&folder).map_err(fail)?;
-    file.write_all(bytes).map_err(fail)?;
-    file.as_file().sync_all().map_err(fail)?;
-    file.persist(path).map_err(|e| fail(e.error))?;
-    Ok(())
+    muplace_viz::write_file_atomically(path, bytes).map_err(|e| Failure::write(&e))
 }
 
 /// Write a JSON object to `path` atomically.

@@ -2,28 +2,9 @@
 
 use std::fmt::Write as _;
 
-use muplace_core::{Device, PhantomDevice, RealWorkspace};
+use muplace_core::RealWorkspace;
 use muplace_spec::{EvaluationReport, OptimisationReport};
 use serde_json::{Value, json};
-
-/// A built-in device as a JSON object.
-pub fn device_json(d: &PhantomDevice, rw: &RealWorkspace) -> Value {
-    let p = d.params();
-    json!({
-        "name": d.name(),
-        "family": "phantom",
-        "l1_mm": p.l1,
-        "l2_mm": p.l2,
-        "theta1_deg": p.theta1_deg,
-        "theta2_deg": p.limits.theta2_deg(),
-        "theta3_min_deg": p.limits.theta3_min_deg(),
-        "theta3_max_deg": p.limits.theta3_max_deg(),
-        "rw_volume_mm3": rw.volume_mm3,
-        "rw_bounds_mm": { "min": rw.bounds_min_mm, "max": rw.bounds_max_mm },
-        "mu_max": rw.mu_max,
-        "mu_max_at_mm": rw.mu_max_at_mm,
-    })
-}
 
 fn num(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)

@@ -10,7 +10,11 @@ fn muplace(args: &[&str]) -> (i32, String, String) {
         .current_dir(root())
         .output()
         .unwrap_or_else(|e| unreachable!("cannot run muplace: {e}"));
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -34,17 +38,41 @@ fn evaluate_json_has_exactly_the_spec_keys() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();
     let keys: Vec<&str> = v.as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
     let expected = [
-        "device", "index", "unreachable", "resolution_mm", "placement", "mu_v", "mu_v_error", "reachable_fraction",
-        "volume_mm3", "samples", "mu_min", "mu_p05", "mu_p50", "parts", "histogram",
+        "device",
+        "index",
+        "unreachable",
+        "resolution_mm",
+        "placement",
+        "mu_v",
+        "mu_v_error",
+        "reachable_fraction",
+        "volume_mm3",
+        "samples",
+        "mu_min",
+        "mu_p05",
+        "mu_p50",
+        "parts",
+        "histogram",
     ];
     assert_eq!(keys, expected, "keys in SPEC §6 order");
-    let placement: Vec<&str> = v["placement"].as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
+    let placement: Vec<&str> =
+        v["placement"].as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
     assert_eq!(placement, ["position_mm", "quaternion_wxyz", "rotation_matrix"]);
     assert_eq!(v["samples"], 125_000);
     assert_eq!(v["histogram"]["edges"].as_array().map(Vec::len), Some(11));
     assert_eq!(v["parts"][0]["name"], "cube");
     // Overrides.
-    let (_, out, _) = muplace(&["evaluate", "examples/A2.toml", "--json", "--resolution", "5", "--unreachable", "exclude", "--index", "yoshikawa"]);
+    let (_, out, _) = muplace(&[
+        "evaluate",
+        "examples/A2.toml",
+        "--json",
+        "--resolution",
+        "5",
+        "--unreachable",
+        "exclude",
+        "--index",
+        "yoshikawa",
+    ]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();
     assert_eq!(v["resolution_mm"], 5.0);
     assert_eq!(v["unreachable"], "exclude");
@@ -55,7 +83,8 @@ fn evaluate_json_has_exactly_the_spec_keys() {
 fn bad_specs_exit_2_with_file_line_column() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
     let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, "[[part]]\nshape = \"sphere\"\nradius = -3.0\n[placement]\nposition = [0.0, 0.0, 150.0]\n").unwrap_or_else(|e| unreachable!("{e}"));
+    std::fs::write(&bad, "[[part]]\nshape = \"sphere\"\nradius = -3.0\n[placement]\nposition = [0.0, 0.0, 150.0]\n")
+        .unwrap_or_else(|e| unreachable!("{e}"));
     let path = bad.to_string_lossy().into_owned();
     let (code, out, err) = muplace(&["evaluate", &path]);
     assert_eq!(code, 2);
@@ -78,7 +107,10 @@ fn bad_specs_exit_2_with_file_line_column() {
 fn optimise_without_arguments_runs_the_built_in_shoulder() {
     let (code, out, err) = muplace(&["optimise"]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("<built-in shoulder>") && out.contains("glenohumeral") && out.contains("[placement]"), "{out}");
+    assert!(
+        out.contains("<built-in shoulder>") && out.contains("glenohumeral") && out.contains("[placement]"),
+        "{out}"
+    );
     let (code, out, _) = muplace(&["optimise", "--json", "--budget", "3000"]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();

@@ -2,8 +2,10 @@
 //! reproduction table in docs/.
 
 mod cli;
+mod figures;
 mod optimise;
 mod reproduction;
+mod sweep;
 
 use std::path::PathBuf;
 

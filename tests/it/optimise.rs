@@ -25,8 +25,13 @@ fn optimised(spec: &Spec, seed: u64) -> muplace::spec::Optimised {
 fn five_seeds_agree_within_0_002_for_the_cube_and_the_shoulder() {
     let shoulder = example("shoulder.toml");
     for (name, spec) in [("cube", cube()), ("shoulder", shoulder)] {
-        let values: Vec<f64> = (0..5).map(|seed| optimised(&spec, seed)).inspect(|o| assert!(o.report.feasible)).map(|o| o.report.best.mu_v).collect();
-        let spread = values.iter().copied().fold(f64::NEG_INFINITY, f64::max) - values.iter().copied().fold(f64::INFINITY, f64::min);
+        let values: Vec<f64> = (0..5)
+            .map(|seed| optimised(&spec, seed))
+            .inspect(|o| assert!(o.report.feasible))
+            .map(|o| o.report.best.mu_v)
+            .collect();
+        let spread = values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - values.iter().copied().fold(f64::INFINITY, f64::min);
         assert!(spread <= 0.002, "{name}: μ_v over seeds {values:?} spread {spread}");
     }
 }
@@ -121,7 +126,8 @@ fn cancellation_returns_the_best_so_far_unconverged() {
     let spec = example("shoulder.toml");
     let cancel = Arc::new(AtomicBool::new(true));
     let overrides = OptimiseOverrides { cancel: Some(cancel), ..OptimiseOverrides::default() };
-    let o = spec.optimise(&overrides, &mut |_| std::ops::ControlFlow::Continue(())).unwrap_or_else(|e| unreachable!("{e}"));
+    let o =
+        spec.optimise(&overrides, &mut |_| std::ops::ControlFlow::Continue(())).unwrap_or_else(|e| unreachable!("{e}"));
     assert!(!o.report.optimiser.converged);
     assert!(o.report.optimiser.evaluations < 1000);
     let mut calls = 0;

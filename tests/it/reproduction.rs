@@ -69,11 +69,16 @@ fn table() -> (String, Vec<(String, String, bool)>) {
     for ((case, _, paper), cells) in CASES.iter().zip(&rows) {
         let text: Vec<String> = cells
             .iter()
-            .map(|(hand, _)| hand.map_or_else(|| "—".to_owned(), |(mu, reach)| format!("{mu:.4} ({:.0} %)", reach * 100.0)))
+            .map(|(hand, _)| {
+                hand.map_or_else(|| "—".to_owned(), |(mu, reach)| format!("{mu:.4} ({:.0} %)", reach * 100.0))
+            })
             .collect();
         let _ = writeln!(md, "| {case} | {paper} | {} |", text.join(" | "));
     }
-    let _ = writeln!(md, "\nOptimised (`muplace optimise`, seed 0, the spec's resolution; min_reachable = the hand placement's reachable fraction, 1 for C):\n");
+    let _ = writeln!(
+        md,
+        "\nOptimised (`muplace optimise`, seed 0, the spec's resolution; min_reachable = the hand placement's reachable fraction, 1 for C):\n"
+    );
     let _ = writeln!(md, "| case | {} |", READINGS.map(|r| r.name).join(" | "));
     let _ = writeln!(md, "|---|{}", "---|".repeat(READINGS.len()));
     let mut beats = Vec::new();
@@ -126,6 +131,9 @@ fn the_reproduction_table_is_current_and_the_optimiser_beats_every_hand_placemen
         let updated = format!("{}{BEGIN}{fresh}{}", &committed[..start], &committed[end..]);
         std::fs::write(&path, updated).unwrap_or_else(|e| unreachable!("{e}"));
     } else {
-        assert_eq!(current, fresh, "docs/paper-reproduction.md is out of date: run MUPLACE_UPDATE_DOCS=1 cargo test --release --test it reproduction");
+        assert_eq!(
+            current, fresh,
+            "docs/paper-reproduction.md is out of date: run MUPLACE_UPDATE_DOCS=1 cargo test --release --test it reproduction"
+        );
     }
 }

@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 
-use crate::{Device, ManipulabilityIndex, Point, UserFrame};
+use crate::{Device, ManipulabilityIndex, PhantomDevice, Point, UserFrame};
 
 /// μ and reachability at one point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,5 +42,55 @@ pub fn evaluate_points(
         points.iter().map(one).collect()
     } else {
         points.par_iter().with_min_len(1024).map(one).collect()
+    }
+}
+
+/// Points per task of [`PhantomDevice::par_manipulability_batch`]: fixed, so the split does not depend on the
+/// thread count (each point's result depends on that point only anyway).
+const PARALLEL_CHUNK: usize = 16 * 1024;
+
+impl PhantomDevice {
+    /// [`PhantomDevice::manipulability_batch`] split over rayon's threads in chunks of a fixed size; the
+    /// output is the serial call's, bit for bit, whatever the thread count.
+    ///
+    /// ```
+    /// use muplace_core::{ManipulabilityIndex, PhantomDevice};
+    /// let omni = PhantomDevice::omni();
+    /// let n = 50_000;
+    /// let xs: Vec<f64> = (0..n).map(|i| (i % 200) as f64 - 100.0).collect();
+    /// let ys: Vec<f64> = (0..n).map(|i| (i % 170) as f64 - 20.0).collect();
+    /// let zs: Vec<f64> = (0..n).map(|i| 100.0 + (i % 130) as f64).collect();
+    /// let (mut mu, mut ok) = (vec![0.0; n], vec![false; n]);
+    /// omni.par_manipulability_batch(&xs, &ys, &zs, ManipulabilityIndex::InverseCondition, &mut mu, &mut ok);
+    /// let (mut mu1, mut ok1) = (vec![0.0; n], vec![false; n]);
+    /// omni.manipulability_batch(&xs, &ys, &zs, ManipulabilityIndex::InverseCondition, &mut mu1, &mut ok1);
+    /// assert!(mu.iter().zip(&mu1).all(|(a, b)| a.to_bits() == b.to_bits()) && ok == ok1);
+    /// ```
+    ///
+    /// # Panics
+    /// When the five slices do not all have the same length.
+    pub fn par_manipulability_batch(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        index: ManipulabilityIndex,
+        mu: &mut [f64],
+        reachable: &mut [bool],
+    ) {
+        let n = xs.len();
+        assert!(
+            ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
+            "batch slices of different lengths"
+        );
+        if n <= PARALLEL_CHUNK {
+            self.manipulability_batch(xs, ys, zs, index, mu, reachable);
+            return;
+        }
+        xs.par_chunks(PARALLEL_CHUNK)
+            .zip(ys.par_chunks(PARALLEL_CHUNK))
+            .zip(zs.par_chunks(PARALLEL_CHUNK))
+            .zip(mu.par_chunks_mut(PARALLEL_CHUNK).zip(reachable.par_chunks_mut(PARALLEL_CHUNK)))
+            .for_each(|(((x, y), z), (m, r))| self.manipulability_batch(x, y, z, index, m, r));
     }
 }

@@ -12,6 +12,16 @@ pub enum CoreError {
         /// The value found.
         value: f64,
     },
+    /// A link length past the longest the model supports.
+    #[error("`{key}` must be at most {max} mm, found {value}; longer links are outside the PHANToM family muplace models")]
+    TooLong {
+        /// The parameter's key.
+        key: &'static str,
+        /// The value found, mm.
+        value: f64,
+        /// The longest allowed, mm.
+        max: f64,
+    },
     /// A parameter is not finite.
     #[error("`{key}` must be a finite number, found {value}")]
     NotFinite {

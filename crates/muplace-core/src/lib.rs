@@ -43,7 +43,7 @@ pub use frame::UserFrame;
 pub use index::ManipulabilityIndex;
 pub use limits::LimitTable;
 pub use map::{MAX_MAP_NODES, ManipulabilityMap, MapKind};
-pub use phantom::{PhantomDevice, PhantomParams, builtin_devices};
+pub use phantom::{MAX_LINK_MM, PhantomDevice, PhantomParams, builtin_devices};
 pub use workspace::RealWorkspace;
 
 /// A point or vector in millimetres.

@@ -41,7 +41,7 @@ impl Grid {
     fn locate(&self, axis: usize, coord: f64) -> Option<(usize, f64)> {
         let t = (coord - self.origin[axis]) / self.spacing;
         let last = self.counts[axis].checked_sub(2)?;
-        if !(t >= 0.0) {
+        if t.is_nan() || t < 0.0 {
             return None;
         }
         let cell = t.floor();

@@ -3,7 +3,7 @@
 use muplace_core::{ManipulabilityField, ManipulabilityIndex};
 use rayon::prelude::*;
 
-use crate::{Placement, Point, SampledWorkspace};
+use crate::{Placement, SampledWorkspace};
 
 /// How unreachable EW points count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -60,7 +60,15 @@ pub struct Score {
 /// Samples per chunk of the deterministic parallel sums.
 const CHUNK: usize = 4096;
 
+/// Samples per block handed to the field at once: the block's device-frame points and results stay in L1, and
+/// a block's in-order sum overlaps the next block's arithmetic.
+const BLOCK: usize = 128;
+
 /// Sum `(Σ μ over reachable, reachable count)` over samples `range` of `sampled` placed by `placement`.
+///
+/// Each sample is mapped as `R·p + t` with the rotation matrix's rows (the same products in the same order for
+/// every sample), the field is asked a block at a time ([`ManipulabilityField::at_batch`]), and the block's
+/// values are added in sample order: the sum is the one of the point-by-point loop, bit for bit.
 #[inline]
 fn chunk_sum(
     sampled: &SampledWorkspace,
@@ -72,18 +80,32 @@ fn chunk_sum(
     let r = placement.rotation.to_rotation_matrix();
     let m = r.matrix();
     let t = placement.position;
+    let (xs, ys, zs) = (&sampled.xs[range.clone()], &sampled.ys[range.clone()], &sampled.zs[range]);
     let (mut sum, mut reachable) = (0.0, 0u64);
-    for i in range {
-        let (x, y, z) = (sampled.xs[i], sampled.ys[i], sampled.zs[i]);
-        let p = Point::new(
-            m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + t.x,
-            m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + t.y,
-            m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t.z,
-        );
-        let at = field.at(&p);
-        if at.reachable {
-            sum += options.banded(at.mu);
-            reachable += 1;
+    let (mut px, mut py, mut pz) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+    let (mut mu, mut ok) = ([0.0; BLOCK], [false; BLOCK]);
+    for ((bx, by), bz) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(zs.chunks(BLOCK)) {
+        let n = bx.len();
+        let (by, bz) = (&by[..n], &bz[..n]);
+        let (px, py, pz, mu, ok) = (&mut px[..n], &mut py[..n], &mut pz[..n], &mut mu[..n], &mut ok[..n]);
+        for k in 0..n {
+            let (x, y, z) = (bx[k], by[k], bz[k]);
+            px[k] = m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + t.x;
+            py[k] = m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + t.y;
+            pz[k] = m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t.z;
+        }
+        field.at_batch(px, py, pz, mu, ok);
+        // Reachable μ are finite and ≥ 0, so adding +0.0 for the others leaves the sum's bits unchanged.
+        if options.bands == 0 {
+            for k in 0..n {
+                sum += if ok[k] { mu[k] } else { 0.0 };
+                reachable += u64::from(ok[k]);
+            }
+        } else {
+            for k in 0..n {
+                sum += if ok[k] { options.banded(mu[k]) } else { 0.0 };
+                reachable += u64::from(ok[k]);
+            }
         }
     }
     (sum, reachable)

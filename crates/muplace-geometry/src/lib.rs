@@ -7,7 +7,9 @@
 //! - [`Shape`]s are solids in their own frame with an exact inside test: the primitives use parry3d-f64's
 //!   `PointQuery::contains_local_point` (its `Cuboid`, `Ball`, `Cylinder`, `Cone`, `Capsule`); the pipe sector,
 //!   which parry does not have, is tested analytically; meshes are parry `TriMesh`es built with
-//!   `TriMeshFlags::ORIENTED` after this crate has checked that they are closed and consistently oriented.
+//!   `TriMeshFlags::ORIENTED` after this crate has checked that they are closed and consistently oriented;
+//!   trajectories ([`TrajectorySolid`], recorded stylus positions dilated by a radius) are tested exactly
+//!   ("nearest recorded position within the radius") through a spatial hash of the positions.
 //! - An [`EffectiveWorkspace`] is the union of its `add` [`Part`]s minus the union of its `subtract` parts; parts
 //!   that share a name form a named sub-workspace, reported on its own.
 //! - [`SampledWorkspace`] samples the EW once at a resolution `h`: the centres of the cells of a grid of pitch
@@ -28,6 +30,7 @@ mod mesh;
 mod placement;
 mod sampling;
 mod shape;
+mod trajectory;
 mod workspace;
 
 pub use error::GeometryError;
@@ -38,6 +41,7 @@ pub use mesh::{MeshSolid, load_mesh};
 pub use placement::{Placement, Turn, rotation_from_turns};
 pub use sampling::{MAX_GRID_CELLS, MAX_SAMPLES, SampledWorkspace};
 pub use shape::Shape;
+pub use trajectory::{MAX_TRAJECTORY_POINTS, TrajectoryError, TrajectorySolid, load_trajectory};
 pub use workspace::{EffectiveWorkspace, Mode, Part};
 
 /// A point in millimetres.

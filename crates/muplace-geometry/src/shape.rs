@@ -6,7 +6,7 @@ use parry3d_f64::math::Vector as PVector;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::{Ball, Capsule, Cone, Cuboid, Cylinder};
 
-use crate::{GeometryError, MeshSolid, Point};
+use crate::{GeometryError, MeshSolid, Point, TrajectorySolid};
 
 /// A solid of SPEC §4, centred on its own origin, axial shapes along local Y.
 #[derive(Debug, Clone)]
@@ -35,6 +35,8 @@ pub enum Shape {
     },
     /// A closed triangle mesh.
     Mesh(MeshSolid),
+    /// The points within a radius of recorded positions (a motion recording), in the frame they were recorded in.
+    Trajectory(Box<TrajectorySolid>),
 }
 
 fn positive(key: &'static str, value: f64) -> Result<f64, GeometryError> {
@@ -164,6 +166,7 @@ impl Shape {
                     && (*angle >= 2.0 * PI || p.x.atan2(p.z).abs() <= angle / 2.0)
             }
             Self::Mesh(m) => m.contains(p),
+            Self::Trajectory(t) => t.contains(p),
         }
     }
 
@@ -179,10 +182,12 @@ impl Shape {
             Self::Capsule(s) => sym(s.radius, s.half_height() + s.radius, s.radius),
             Self::PipeSector { outer_radius, height, .. } => sym(*outer_radius, height / 2.0, *outer_radius),
             Self::Mesh(m) => m.bounds(),
+            Self::Trajectory(t) => t.bounds(),
         }
     }
 
-    /// The solid's exact volume, mm³ (for meshes, by the divergence theorem).
+    /// The solid's volume, mm³: exact for the primitives, by the divergence theorem for meshes, a grid-count
+    /// estimate for trajectories (see [`TrajectorySolid::volume`]).
     #[must_use]
     pub fn volume(&self) -> f64 {
         match self {
@@ -195,6 +200,7 @@ impl Shape {
                 0.5 * angle * (outer_radius * outer_radius - inner_radius * inner_radius) * height
             }
             Self::Mesh(m) => m.volume(),
+            Self::Trajectory(t) => t.volume(),
         }
     }
 }

@@ -335,7 +335,8 @@ pub fn optimise_placement(
         lower: decoder.encode(lower),
         upper: decoder.encode(upper),
         decoder,
-        deadline: problem.time_limit.map(|t| started + t),
+        // A deadline past what an Instant can hold is no deadline.
+        deadline: problem.time_limit.and_then(|t| started.checked_add(t)),
         history: Vec::new(),
         evaluations: 0,
         stopped: false,

@@ -24,6 +24,7 @@ mod device;
 mod errors;
 mod results;
 mod spec;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -49,5 +50,7 @@ fn muplace_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<results::OptimiserInfo>()?;
     m.add_class::<results::Sensitivity>()?;
     m.add_function(wrap_pyfunction!(device::builtin_devices, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::expand_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::run_sweep_case, m)?)?;
     Ok(())
 }

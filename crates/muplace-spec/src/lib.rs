@@ -12,12 +12,15 @@
 //! - Nothing here prints, reads the terminal or installs signal handlers: progress comes out through a callback,
 //!   cancellation goes in through an `AtomicBool`.
 
+mod devices;
 mod error;
 mod raw;
 mod report;
 mod run;
 mod spec;
+mod sweep;
 
+pub use devices::{device_json, device_listing};
 pub use error::{Location, SpecError};
 pub use muplace_optim::GenerationRecord;
 pub use report::{
@@ -29,3 +32,6 @@ pub use run::{
     OptimiseOverrides, Optimised, SpecField,
 };
 pub use spec::{DOF_NAMES, EvaluateSettings, MAX_BANDS, MAX_BUDGET, OptimiseSettings, Spec};
+pub use sweep::{
+    Cell, Column, ColumnKind, DEFAULT_SWEEP_BUDGET, MAX_CASES, Sweep, SweepCase, SweepRun, result_columns,
+};

@@ -55,6 +55,7 @@ pub(crate) enum RawShape {
     Capsule,
     PipeSector,
     Mesh,
+    Trajectory,
 }
 
 impl RawShape {
@@ -67,6 +68,28 @@ impl RawShape {
             Self::Capsule => "capsule",
             Self::PipeSector => "pipe-sector",
             Self::Mesh => "mesh",
+            Self::Trajectory => "trajectory",
+        }
+    }
+
+    /// The keys this shape requires.
+    pub fn needs(self) -> &'static [&'static str] {
+        match self {
+            Self::Box => &["size"],
+            Self::Sphere => &["radius"],
+            Self::Cylinder | Self::Cone | Self::Capsule => &["radius", "height"],
+            Self::PipeSector => &["inner_radius", "outer_radius", "height", "angle"],
+            Self::Mesh => &["path"],
+            Self::Trajectory => &["path", "radius"],
+        }
+    }
+
+    /// The keys this shape may take besides those it requires.
+    pub fn optional(self) -> &'static [&'static str] {
+        match self {
+            Self::Mesh => &["scale"],
+            Self::Trajectory => &["scale", "topic"],
+            _ => &[],
         }
     }
 }
@@ -91,6 +114,7 @@ pub(crate) struct RawPart {
     pub angle: Option<S<f64>>,
     pub path: Option<S<String>>,
     pub scale: Option<S<f64>>,
+    pub topic: Option<S<String>>,
     pub position: Option<S<[f64; 3]>>,
     #[serde(default)]
     pub rotate: Vec<S<RawTurn>>,

@@ -216,7 +216,8 @@ impl Spec {
             budget: o.budget.or(self.optimise.budget).map_or(DEFAULT_BUDGET, |b| b as usize),
             refine_budget: DEFAULT_REFINE_BUDGET,
             polish_budget: DEFAULT_POLISH_BUDGET,
-            time_limit: self.optimise.time_limit_s.map(Duration::from_secs_f64),
+            // A limit past Duration::MAX (about 5.8e11 years) is no limit.
+            time_limit: self.optimise.time_limit_s.and_then(|s| Duration::try_from_secs_f64(s).ok()),
             cancel: o.cancel.clone().unwrap_or_default(),
         };
         let result = optimise_placement(&problem, progress)

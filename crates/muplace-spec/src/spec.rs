@@ -5,7 +5,8 @@ use std::sync::Arc;
 
 use muplace_core::{CoreError, LimitTable, ManipulabilityIndex, PhantomDevice, PhantomParams, UserFrame};
 use muplace_geometry::{
-    EffectiveWorkspace, GeometryError, Mode, Part, Placement, Shape, Turn, Unreachable, load_mesh, rotation_from_turns,
+    EffectiveWorkspace, GeometryError, Mode, Part, Placement, Shape, TrajectoryError, TrajectorySolid, Turn,
+    Unreachable, load_mesh, load_trajectory, rotation_from_turns,
 };
 use nalgebra::UnitQuaternion;
 
@@ -247,7 +248,13 @@ impl Reader<'_> {
                 self.invalid(s, key, e.to_string())
             })?;
             let params = PhantomParams { name: "phantom".to_owned(), l1, l2, theta1_deg: *theta1.get_ref(), limits };
-            PhantomDevice::new(params).map_err(|e| self.invalid(theta1.span(), "device.theta1", e.to_string()))?
+            PhantomDevice::new(params).map_err(|e| match &e {
+                CoreError::TooLong { key, .. } => {
+                    let s = if *key == "l1" { &d.l1 } else { &d.l2 }.as_ref().map_or(span.clone(), S::span);
+                    self.invalid(s, format!("device.{key}"), e.to_string())
+                }
+                _ => self.invalid(theta1.span(), "device.theta1", e.to_string()),
+            })?
         } else {
             if let Some((key, Some(s))) = custom_keys.iter().find(|(_, s)| s.is_some()) {
                 return Err(self.invalid(s.clone(), format!("device.{key}"), format!("`{key}` is only for a custom device: set model = \"phantom\" to define one, or remove `{key}` to use the built-in \"{model}\"")));
@@ -274,16 +281,9 @@ impl Reader<'_> {
             ("angle", p.angle.as_ref().map(S::span)),
             ("path", p.path.as_ref().map(S::span)),
             ("scale", p.scale.as_ref().map(S::span)),
-            ("", None),
+            ("topic", p.topic.as_ref().map(S::span)),
         ];
-        let needs: &[&str] = match shape {
-            RawShape::Box => &["size"],
-            RawShape::Sphere => &["radius"],
-            RawShape::Cylinder | RawShape::Cone | RawShape::Capsule => &["radius", "height"],
-            RawShape::PipeSector => &["inner_radius", "outer_radius", "height", "angle"],
-            RawShape::Mesh => &["path"],
-        };
-        let optional: &[&str] = if shape == RawShape::Mesh { &["scale"] } else { &[] };
+        let (needs, optional) = (shape.needs(), shape.optional());
         for (k, s) in &all {
             if let Some(s) = s {
                 if !needs.contains(k) && !optional.contains(k) {
@@ -372,6 +372,7 @@ impl Reader<'_> {
                     .map_err(|e| self.invalid(path_span, format!("{key}.path"), e.to_string()))?;
                 Shape::Mesh(mesh)
             }
+            RawShape::Trajectory => self.trajectory(&key, raw)?,
         };
         let position =
             p.position.as_ref().map(|v| self.finite(v, &format!("{key}.position"))).transpose()?.unwrap_or([0.0; 3]);
@@ -381,6 +382,36 @@ impl Reader<'_> {
             _ => Mode::Add,
         };
         Ok(Part::new(&name, solid, position, rotation, mode))
+    }
+
+    /// A `shape = "trajectory"` part: positions read from `path` (CSV or MCAP `topic`), scaled, dilated by
+    /// `radius`. Every fault names the key it comes from.
+    fn trajectory(&self, key: &str, raw: &S<RawPart>) -> Result<Shape, SpecError> {
+        let p = raw.get_ref();
+        let path = p.path.as_ref().map(|v| v.get_ref().clone()).unwrap_or_default();
+        let path_span = p.path.as_ref().map_or(raw.span(), S::span);
+        let radius = match &p.radius {
+            Some(v) => self.positive(v, &format!("{key}.radius"))?,
+            None => return Err(self.invalid(raw.span(), key, "shape = \"trajectory\" needs `radius`")),
+        };
+        let scale = p.scale.as_ref().map(|s| self.positive(s, &format!("{key}.scale"))).transpose()?.unwrap_or(1.0);
+        let topic = p.topic.as_ref().map(|t| t.get_ref().as_str());
+        if path.trim().is_empty() {
+            return Err(self.invalid(path_span, format!("{key}.path"), "must name a .csv or .mcap file"));
+        }
+        let resolved = if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { self.base.join(&path) };
+        let points = load_trajectory(&resolved, topic, scale).map_err(|e| match (&e, &p.topic) {
+            (TrajectoryError::Topic { .. }, Some(t)) => self.invalid(t.span(), format!("{key}.topic"), e.to_string()),
+            _ => self.invalid(path_span.clone(), format!("{key}.path"), e.to_string()),
+        })?;
+        let solid = TrajectorySolid::new(points, radius).map_err(|e| match e {
+            TrajectoryError::NotPositive { .. } => {
+                let s = p.radius.as_ref().map_or(raw.span(), S::span);
+                self.invalid(s, format!("{key}.radius"), e.to_string())
+            }
+            _ => self.invalid(path_span.clone(), format!("{key}.path"), e.to_string()),
+        })?;
+        Ok(Shape::Trajectory(Box::new(solid)))
     }
 
     fn optimise(&self, raw: Option<&RawOptimise>) -> Result<OptimiseSettings, SpecError> {

@@ -20,8 +20,14 @@ pub(crate) fn temp_beside(path: &Path) -> Result<NamedTempFile, VizError> {
     NamedTempFile::new_in(parent_dir(path)).map_err(|e| VizError::io(path, e))
 }
 
-/// Flushes, syncs and renames a finished temporary file over `path`.
+/// Flushes, syncs and renames a finished temporary file over `path`, readable by others as an ordinary output
+/// file is (the temporary file is created private, 0600).
 pub(crate) fn persist(tmp: NamedTempFile, path: &Path) -> Result<(), VizError> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(|e| VizError::io(path, e))?;
+    }
     tmp.as_file().sync_all().map_err(|e| VizError::io(path, e))?;
     tmp.persist(path).map_err(|e| VizError::io(path, e.error))?;
     Ok(())
@@ -40,6 +46,15 @@ pub(crate) fn write_atomic(
         w.flush().map_err(|e| VizError::io(path, e))?;
     }
     persist(tmp, path)
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, renamed into place when complete,
+/// so that an interrupted run leaves the old file or none.
+///
+/// # Errors
+/// [`VizError::Io`] naming the path.
+pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), VizError> {
+    write_atomic(path, |w| w.write_all(bytes).map_err(|e| VizError::io(path, e)))
 }
 
 /// Encodes an 8-bit RGB image as PNG into `path`, atomically.

@@ -60,6 +60,7 @@ pub use color::{
 };
 pub use data::{Axis, Histogram, ScalarSlice};
 pub use error::VizError;
+pub use io::write_file_atomically;
 pub use map::{MAP_HEIGHT, MAP_WIDTH, MapFigure, default_levels, render_map_png};
 pub use placement::{PLACEMENT_HEIGHT, PLACEMENT_WIDTH, PlacementFigure, SlicePanel, render_placement_png};
 pub use record::{DEVICE_Y_UP_IN_Z_UP_WORLD_WXYZ, JsonSchema, POINT_STRIDE, Recording, RecordingSummary};

@@ -1,6 +1,7 @@
 //! Integration tests of muplace-geometry against closed-form volumes and a brute-force μ_v written in
 //! muplace-testkit with its own inside tests and inverse kinematics.
 
+mod invariance;
 mod meshes;
 mod mu_v;
 mod sets;

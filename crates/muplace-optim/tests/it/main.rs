@@ -21,7 +21,10 @@ struct Bump {
 impl ManipulabilityField for Bump {
     fn at(&self, user: &Point) -> PointManipulability {
         let d2 = (user - self.centre).norm_squared();
-        PointManipulability { mu: (-d2 / (2.0 * self.width * self.width)).exp(), reachable: d2 <= self.reach * self.reach }
+        PointManipulability {
+            mu: (-d2 / (2.0 * self.width * self.width)).exp(),
+            reachable: d2 <= self.reach * self.reach,
+        }
     }
     fn index(&self) -> ManipulabilityIndex {
         ManipulabilityIndex::InverseCondition
@@ -70,7 +73,10 @@ fn bump() -> Bump {
 #[test]
 fn finds_the_centre_of_a_bump_for_a_ball() {
     let field = bump();
-    let (fine, coarse) = (sampled(Shape::sphere(20.0).unwrap_or_else(|e| unreachable!("{e}")), 2.0), sampled(Shape::sphere(20.0).unwrap_or_else(|e| unreachable!("{e}")), 5.0));
+    let (fine, coarse) = (
+        sampled(Shape::sphere(20.0).unwrap_or_else(|e| unreachable!("{e}")), 2.0),
+        sampled(Shape::sphere(20.0).unwrap_or_else(|e| unreachable!("{e}")), 5.0),
+    );
     let result = optimise_placement(&problem(&fine, &coarse, &field, [true; 6]), |_| ControlFlow::Continue(()))
         .unwrap_or_else(|e| unreachable!("{e}"));
     let error = (result.placement.position - field.centre).norm();
@@ -89,7 +95,10 @@ fn locked_degrees_of_freedom_keep_their_start_values() {
     let result = optimise_placement(&p, |_| ControlFlow::Continue(())).unwrap_or_else(|e| unreachable!("{e}"));
     assert_eq!(result.placement.position.y, 5.0);
     assert!(result.placement.rotation.angle_to(&p.start.rotation) < 1e-12);
-    assert!((result.placement.position.x - field.centre.x).abs() < 1.0 && (result.placement.position.z - field.centre.z).abs() < 1.0);
+    assert!(
+        (result.placement.position.x - field.centre.x).abs() < 1.0
+            && (result.placement.position.z - field.centre.z).abs() < 1.0
+    );
 }
 
 #[test]

@@ -1,0 +1,259 @@
+//! Every endpoint answers as documented, and the OpenAPI document describes all of them.
+
+use std::collections::BTreeSet;
+
+use muplace_spec::EvaluateOverrides;
+use serde_json::Value;
+
+use crate::client::{Server, get, post_json, post_toml, request};
+use crate::{SHOULDER, evaluable, expected_evaluation};
+
+#[test]
+fn healthz_reports_status_jobs_and_limits() {
+    let server = Server::default();
+    let r = get(server.addr, "/healthz");
+    assert_eq!(r.status, 200);
+    let v = r.json();
+    assert_eq!(v["status"], "ok");
+    assert_eq!(v["jobs"]["queued"], 0);
+    assert_eq!(v["limits"]["max_queued_jobs"], 8);
+    assert_eq!(v["limits"]["max_samples"], 2_000_000);
+}
+
+#[test]
+fn evaluate_answers_the_cli_object_byte_for_byte() {
+    let server = Server::default();
+    let r = post_toml(server.addr, "/v1/evaluate", SHOULDER);
+    assert_eq!(r.status, 200, "{}", r.text());
+    assert_eq!(r.header("content-type"), Some("application/json"));
+    assert_eq!(r.text(), expected_evaluation(SHOULDER, &EvaluateOverrides::default()));
+    let v = r.json();
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(
+        keys,
+        [
+            "device",
+            "index",
+            "unreachable",
+            "resolution_mm",
+            "placement",
+            "mu_v",
+            "mu_v_error",
+            "reachable_fraction",
+            "volume_mm3",
+            "samples",
+            "mu_min",
+            "mu_p05",
+            "mu_p50",
+            "parts",
+            "histogram"
+        ]
+    );
+}
+
+#[test]
+fn a_json_body_of_the_same_structure_gives_the_same_bytes() {
+    let server = Server::default();
+    for (name, toml_text) in evaluable() {
+        let value: toml::Value = toml::from_str(toml_text).unwrap();
+        let json = serde_json::to_string(&value).unwrap();
+        let from_json = post_json(server.addr, "/v1/evaluate", &json);
+        assert_eq!(from_json.status, 200, "{name}: {}", from_json.text());
+        let from_toml = post_toml(server.addr, "/v1/evaluate", toml_text);
+        assert_eq!(from_json.text(), from_toml.text(), "{name}");
+    }
+    // Without a Content-Type (curl's default form type included) the body's text decides.
+    let value: toml::Value = toml::from_str(SHOULDER).unwrap();
+    let json = serde_json::to_string(&value).unwrap();
+    let sniffed = request(server.addr, "POST", "/v1/evaluate", &[], json.as_bytes());
+    let form = request(
+        server.addr,
+        "POST",
+        "/v1/evaluate",
+        &[("Content-Type", "application/x-www-form-urlencoded")],
+        SHOULDER.as_bytes(),
+    );
+    assert_eq!(sniffed.status, 200, "{}", sniffed.text());
+    assert_eq!(sniffed.text(), form.text());
+}
+
+#[test]
+fn evaluate_takes_the_cli_flags_as_query_parameters() {
+    let server = Server::default();
+    let r = post_toml(server.addr, "/v1/evaluate?resolution=4&index=yoshikawa&unreachable=exclude", SHOULDER);
+    assert_eq!(r.status, 200, "{}", r.text());
+    let o = EvaluateOverrides {
+        resolution_mm: Some(4.0),
+        index: Some(muplace_core::ManipulabilityIndex::Yoshikawa),
+        unreachable: Some(muplace_geometry::Unreachable::Exclude),
+        placement: None,
+    };
+    assert_eq!(r.text(), expected_evaluation(SHOULDER, &o));
+    assert_eq!(r.json()["index"], "yoshikawa");
+}
+
+#[test]
+fn devices_lists_the_builtin_device_with_the_cli_fields() {
+    let server = Server::default();
+    let r = get(server.addr, "/v1/devices");
+    assert_eq!(r.status, 200, "{}", r.text());
+    let v = r.json();
+    let d = &v["devices"][0];
+    assert_eq!(d["name"], "phantom-omni");
+    assert_eq!(d["l1_mm"], 129.0);
+    assert_eq!(d["l2_mm"], 133.0);
+    assert_eq!(d["theta1_deg"], serde_json::json!([-50.0, 55.0]));
+    let keys: Vec<&str> = d.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(
+        keys,
+        [
+            "name",
+            "family",
+            "l1_mm",
+            "l2_mm",
+            "theta1_deg",
+            "theta2_deg",
+            "theta3_min_deg",
+            "theta3_max_deg",
+            "rw_volume_mm3",
+            "rw_bounds_mm",
+            "mu_max",
+            "mu_max_at_mm"
+        ]
+    );
+    assert!(d["rw_volume_mm3"].as_f64().unwrap() > 1e6);
+    // Cached: the second answer is the same text.
+    assert_eq!(get(server.addr, "/v1/devices").text(), r.text());
+}
+
+#[test]
+fn the_page_and_the_examples_are_served() {
+    let server = Server::default();
+    let page = get(server.addr, "/");
+    assert_eq!(page.status, 200);
+    assert!(page.header("content-type").unwrap().starts_with("text/html"));
+    let html = page.text();
+    for needle in ["<textarea id=\"spec\"", "/v1/evaluate", "/v1/figure", "/v1/optimise", "EventSource", "/v1/examples"]
+    {
+        assert!(html.contains(needle), "the page lacks {needle}");
+    }
+    let examples = get(server.addr, "/v1/examples").json();
+    assert_eq!(examples["shoulder"], SHOULDER);
+    assert_eq!(examples.as_object().unwrap().len(), 8);
+}
+
+#[test]
+fn figure_is_a_png_of_the_placement() {
+    let server = Server::default();
+    let r = post_toml(server.addr, "/v1/figure?resolution=4", SHOULDER);
+    assert_eq!(r.status, 200, "{}", r.text());
+    assert_eq!(r.header("content-type"), Some("image/png"));
+    assert_eq!(&r.body[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: 1800 × 1350.
+    assert_eq!(u32::from_be_bytes(r.body[16..20].try_into().unwrap()), 1800);
+    assert_eq!(u32::from_be_bytes(r.body[20..24].try_into().unwrap()), 1350);
+    // Another index draws too (a continuous colour scale).
+    let r = post_toml(server.addr, "/v1/figure?resolution=4&index=min-singular-value", SHOULDER);
+    assert_eq!(r.status, 200, "{}", r.text());
+}
+
+#[test]
+fn unknown_paths_and_methods_answer_json_errors() {
+    let server = Server::default();
+    get(server.addr, "/v2/nothing").assert_error(404, "not_found");
+    get(server.addr, "/v1/jobs/0123456789abcdef").assert_error(404, "not_found");
+    request(server.addr, "PUT", "/v1/evaluate", &[], b"").assert_error(405, "method_not_allowed");
+    get(server.addr, "/v1/evaluate").assert_error(405, "method_not_allowed");
+    server.assert_healthy();
+}
+
+/// Every `$ref` in `v`.
+fn refs(v: &Value, out: &mut Vec<String>) {
+    match v {
+        Value::Object(o) => {
+            for (k, x) in o {
+                if k == "$ref" {
+                    out.push(x.as_str().unwrap().to_owned());
+                } else {
+                    refs(x, out);
+                }
+            }
+        }
+        Value::Array(a) => a.iter().for_each(|x| refs(x, out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn the_openapi_document_is_served_and_describes_every_endpoint() {
+    let server = Server::default();
+    let r = get(server.addr, "/v1/openapi.json");
+    assert_eq!(r.status, 200);
+    assert_eq!(r.text(), muplace_service::OPENAPI_JSON);
+    let doc = r.json();
+    assert_eq!(doc["openapi"], "3.1.0");
+    assert!(doc["info"]["title"].is_string() && doc["info"]["version"].is_string());
+    let paths = doc["paths"].as_object().unwrap();
+    let served: BTreeSet<(&str, &str)> = [
+        ("/", "get"),
+        ("/healthz", "get"),
+        ("/v1/openapi.json", "get"),
+        ("/v1/devices", "get"),
+        ("/v1/examples", "get"),
+        ("/v1/evaluate", "post"),
+        ("/v1/figure", "post"),
+        ("/v1/optimise", "post"),
+        ("/v1/jobs", "get"),
+        ("/v1/jobs/{id}", "get"),
+        ("/v1/jobs/{id}", "delete"),
+        ("/v1/jobs/{id}/events", "get"),
+        ("/v1/jobs/{id}/figure", "get"),
+    ]
+    .into_iter()
+    .collect();
+    let methods = ["get", "put", "post", "delete", "options", "head", "patch", "trace"];
+    let mut documented = BTreeSet::new();
+    let mut operation_ids = BTreeSet::new();
+    for (path, item) in paths {
+        assert!(path.starts_with('/'), "{path}");
+        for (method, op) in item.as_object().unwrap() {
+            if method == "parameters" {
+                continue;
+            }
+            assert!(methods.contains(&method.as_str()), "{path}: {method}");
+            documented.insert((path.as_str(), method.as_str()));
+            assert!(operation_ids.insert(op["operationId"].as_str().unwrap().to_owned()), "duplicate operationId");
+            let responses = op["responses"].as_object().unwrap();
+            assert!(!responses.is_empty(), "{path} {method}");
+            for (code, response) in responses {
+                assert!(code.len() == 3 && code.parse::<u16>().is_ok(), "{path} {method}: {code}");
+                assert!(response["description"].is_string(), "{path} {method} {code}");
+            }
+            // A templated path declares its parameter.
+            if path.contains("{id}") {
+                let declared = item["parameters"].as_array().or_else(|| op["parameters"].as_array()).unwrap();
+                assert!(declared.iter().any(|p| p["name"] == "id" && p["in"] == "path" && p["required"] == true));
+            }
+        }
+    }
+    let documented: BTreeSet<(&str, &str)> = documented.iter().map(|(p, m)| (*p, *m)).collect();
+    assert_eq!(documented, served);
+    // Every reference resolves.
+    let mut all = Vec::new();
+    refs(&doc, &mut all);
+    assert!(!all.is_empty());
+    for r in all {
+        let name = r.strip_prefix("#/components/schemas/").unwrap_or_else(|| panic!("unexpected $ref {r}"));
+        assert!(doc["components"]["schemas"][name].is_object(), "$ref {r} does not resolve");
+    }
+    // The evaluation schema lists exactly the keys of the evaluate object.
+    let evaluation = post_toml(server.addr, "/v1/evaluate", SHOULDER).json();
+    let required: BTreeSet<&str> = doc["components"]["schemas"]["Evaluation"]["required"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let keys: BTreeSet<&str> = evaluation.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(required, keys);
+}

@@ -1,0 +1,183 @@
+//! Bad specs and passed limits answer `4xx {error, detail}` with the CLI's message, and the server keeps
+//! answering after each fault; 50 concurrent evaluations all answer correctly.
+
+use std::time::{Duration, Instant};
+
+use muplace_service::ServiceConfig;
+use muplace_spec::{EvaluateOverrides, Spec};
+
+use crate::client::{Server, get, post_json, post_toml, request};
+use crate::{SHOULDER, evaluable, expected_evaluation};
+
+/// The CLI's message for `toml` named `request.toml`: what muplace-spec says.
+fn cli_message(toml: &str) -> String {
+    match Spec::from_toml(toml, "request.toml", ".".as_ref()) {
+        Ok(spec) => spec.evaluate(&EvaluateOverrides::default()).map_or_else(|e| e.to_string(), |_| String::new()),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_specs_give_400_with_the_cli_message() {
+    let server = Server::default();
+    let cases = [
+        ("unknown key", "[[part]]\nshape = \"sphere\"\nradus = 3.0\n[placement]\nposition = [0.0, 0.0, 150.0]\n"),
+        ("wrong type", "[[part]]\nshape = \"sphere\"\nradius = \"big\"\n[placement]\nposition = [0.0, 0.0, 150.0]\n"),
+        ("bad value", "[[part]]\nshape = \"sphere\"\nradius = -3.0\n[placement]\nposition = [0.0, 0.0, 150.0]\n"),
+        ("bad TOML", "[[part]\nshape = \"box\"\n"),
+        ("no part", "[placement]\nposition = [0.0, 0.0, 150.0]\n"),
+        ("no placement", "[[part]]\nshape = \"box\"\nsize = [100.0, 100.0, 100.0]\n"),
+        ("unknown shape", "[[part]]\nshape = \"torus\"\n[placement]\nposition = [0.0, 0.0, 150.0]\n"),
+        ("unknown device", "[device]\nmodel = \"falcon\"\n[[part]]\nshape = \"box\"\nsize = [1.0, 1.0, 1.0]\n"),
+    ];
+    for (what, toml) in cases {
+        let r = post_toml(server.addr, "/v1/evaluate", toml);
+        let detail = r.assert_error(400, "bad_spec");
+        assert_eq!(detail, cli_message(toml), "{what}");
+        assert!(detail.starts_with("request.toml"), "{what}: {detail}");
+        server.assert_healthy();
+    }
+    // The located message of a structure fault names line and column, as the CLI's does.
+    let r = post_toml(server.addr, "/v1/evaluate", cases[0].1);
+    assert!(r.assert_error(400, "bad_spec").starts_with("request.toml:3:1: unknown field `radus`"));
+    // The same faults through /v1/optimise and /v1/figure.
+    post_toml(server.addr, "/v1/optimise", cases[0].1).assert_error(400, "bad_spec");
+    post_toml(server.addr, "/v1/figure", cases[2].1).assert_error(400, "bad_spec");
+    server.assert_healthy();
+}
+
+#[test]
+fn specs_that_read_files_are_refused() {
+    let server = Server::default();
+    for (shape, extra) in [("mesh", ""), ("trajectory", "radius = 5.0\n")] {
+        let toml = format!(
+            "[[part]]\nshape = \"box\"\nsize = [10.0, 10.0, 10.0]\n[[part]]\nshape = \"{shape}\"\npath = \"/etc/hostname\"\n{extra}\
+             [placement]\nposition = [0.0, 0.0, 150.0]\n"
+        );
+        for endpoint in ["/v1/evaluate", "/v1/figure", "/v1/optimise"] {
+            let detail = post_toml(server.addr, endpoint, &toml).assert_error(400, "file_not_allowed");
+            assert!(detail.starts_with("request.toml:5:9: `part[2].shape`: shape = \""), "{detail}");
+            assert!(!detail.contains("hostname"), "{detail}");
+        }
+        let json = format!(r#"{{"part": [{{"shape": "{shape}", "path": "/etc/hostname", "radius": 1.0}}]}}"#);
+        post_json(server.addr, "/v1/evaluate", &json).assert_error(400, "file_not_allowed");
+    }
+    server.assert_healthy();
+}
+
+#[test]
+fn bad_bodies_and_parameters_are_named() {
+    let server = Server::default();
+    let a = server.addr;
+    // JSON faults.
+    let d = post_json(a, "/v1/evaluate", "{\"part\": [").assert_error(400, "bad_json");
+    assert!(d.starts_with("request.json:1:"), "{d}");
+    post_json(a, "/v1/evaluate", "[1, 2]").assert_error(400, "bad_json");
+    let d = post_json(a, "/v1/evaluate", r#"{"part": [{"shape": "box", "size": null}]}"#).assert_error(400, "bad_spec");
+    assert!(d.contains("`part[1].size` is null"), "{d}");
+    let d = post_json(a, "/v1/evaluate", r#"{"part": [{"shape": "box", "sise": [1, 1, 1]}]}"#)
+        .assert_error(400, "bad_spec");
+    assert!(d.contains("unknown field `sise`"), "{d}");
+    // Empty body, other types, bad UTF-8.
+    post_toml(a, "/v1/evaluate", "  \n").assert_error(400, "bad_request");
+    request(a, "POST", "/v1/evaluate", &[("Content-Type", "image/png")], b"[[part]]")
+        .assert_error(415, "unsupported_media_type");
+    request(a, "POST", "/v1/evaluate", &[("Content-Type", "application/toml")], b"\xff\xfe[[part]]")
+        .assert_error(400, "bad_request");
+    // Query parameters.
+    let d = post_toml(a, "/v1/evaluate?resolution=-1", SHOULDER).assert_error(400, "bad_request");
+    assert!(d.contains("`resolution`"), "{d}");
+    post_toml(a, "/v1/evaluate?resolution=abc", SHOULDER).assert_error(400, "bad_request");
+    post_toml(a, "/v1/evaluate?index=manipulability", SHOULDER).assert_error(400, "bad_request");
+    post_toml(a, "/v1/evaluate?unreachable=maybe", SHOULDER).assert_error(400, "bad_request");
+    let d = post_toml(a, "/v1/evaluate?seed=3", SHOULDER).assert_error(400, "bad_request");
+    assert!(d.contains("unknown query parameter `seed`"), "{d}");
+    post_toml(a, "/v1/optimise?budget=0", SHOULDER).assert_error(400, "bad_request");
+    post_toml(a, "/v1/optimise?seed=-1", SHOULDER).assert_error(400, "bad_request");
+    server.assert_healthy();
+}
+
+#[test]
+fn limits_answer_413_and_422() {
+    let server =
+        Server::start(ServiceConfig { max_body_bytes: 4096, max_samples: 100_000, ..ServiceConfig::default() });
+    let a = server.addr;
+    let mut big = String::from(SHOULDER);
+    while big.len() < 6000 {
+        big.push_str("# padding to pass the body limit\n");
+    }
+    let d = post_toml(a, "/v1/evaluate", &big).assert_error(413, "payload_too_large");
+    assert!(d.contains("4096 bytes"), "{d}");
+    server.assert_healthy();
+    post_toml(a, "/v1/optimise", &big).assert_error(413, "payload_too_large");
+    // The shoulder at 2 mm is ~29,000 samples; at 0.5 mm it would be ~1.9 million.
+    assert_eq!(post_toml(a, "/v1/evaluate", SHOULDER).status, 200);
+    let d = post_toml(a, "/v1/evaluate?resolution=0.5", SHOULDER).assert_error(422, "too_many_samples");
+    assert!(d.contains("cap of 100000") && d.contains("use a resolution of"), "{d}");
+    post_toml(a, "/v1/optimise?resolution=0.5", SHOULDER).assert_error(422, "too_many_samples");
+    post_toml(a, "/v1/figure?resolution=0.5", SHOULDER).assert_error(422, "too_many_samples");
+    // A suggested resolution is accepted.
+    let suggested: f64 = d.split("use a resolution of ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let r = post_toml(a, &format!("/v1/evaluate?resolution={suggested}"), SHOULDER);
+    assert_eq!(r.status, 200, "{}", r.text());
+    server.assert_healthy();
+}
+
+#[test]
+fn fifty_concurrent_evaluations_all_answer_correctly() {
+    let server = Server::default();
+    let examples = evaluable();
+    let expected: Vec<String> =
+        examples.iter().map(|(_, t)| expected_evaluation(t, &EvaluateOverrides::default())).collect();
+    let addr = server.addr;
+    let start = Instant::now();
+    let answers: Vec<(usize, u16, String)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..50)
+            .map(|k| {
+                let examples = &examples;
+                s.spawn(move || {
+                    let which = k % examples.len();
+                    let r = post_toml(addr, "/v1/evaluate", examples[which].1);
+                    (which, r.status, r.text())
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (which, status, text) in &answers {
+        assert_eq!(*status, 200, "{text}");
+        assert_eq!(text, &expected[*which], "{}", examples[*which].0);
+    }
+    eprintln!("50 concurrent evaluations in {:?}", start.elapsed());
+    server.assert_healthy();
+}
+
+#[test]
+fn too_many_pending_evaluations_give_429_busy() {
+    let server = Server::start(ServiceConfig {
+        max_concurrent_evaluations: 1,
+        max_pending_evaluations: 1,
+        ..ServiceConfig::default()
+    });
+    let addr = server.addr;
+    std::thread::scope(|s| {
+        // A slow evaluation (~1.9 million samples) holds the only place.
+        let slow = s.spawn(move || post_toml(addr, "/v1/evaluate?resolution=0.55", SHOULDER));
+        let start = Instant::now();
+        while get(addr, "/healthz").json()["evaluations"]["pending"] != 1 {
+            assert!(
+                start.elapsed() < Duration::from_secs(30) && !slow.is_finished(),
+                "the slow evaluation never showed"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let r = post_toml(addr, "/v1/evaluate", SHOULDER);
+        if !slow.is_finished() {
+            r.assert_error(429, "busy");
+            assert_eq!(r.header("retry-after"), Some("1"));
+        }
+        assert_eq!(slow.join().unwrap().status, 200);
+    });
+    assert_eq!(post_toml(addr, "/v1/evaluate", SHOULDER).status, 200);
+    assert_eq!(get(addr, "/v1/devices").status, 200);
+}

@@ -1,0 +1,323 @@
+//! `muplace sweep` end to end: the example sweep, Parquet and CSV with the same rows, `--jobs`, reruns that reuse
+//! stored rows, and resuming after a killed or interrupted run without losing or duplicating a case.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use parquet::file::reader::SerializedFileReader;
+use parquet::record::Field;
+
+use crate::root;
+
+fn muplace(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_muplace"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap_or_else(|e| unreachable!("cannot run muplace: {e}"));
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text).unwrap_or_else(|e| unreachable!("not JSON ({e}): {text}"))
+}
+
+fn s(path: &Path) -> String {
+    path.to_string_lossy().into_owned()
+}
+
+/// A table as rows of column → text (floats in the CSV writer's form, so Parquet and CSV compare as text).
+type Table = Vec<BTreeMap<String, String>>;
+
+fn read_parquet(path: &Path) -> Table {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| unreachable!("{}: {e}", path.display()));
+    let reader = SerializedFileReader::new(file).unwrap_or_else(|e| unreachable!("{e}"));
+    reader
+        .into_iter()
+        .map(|row| {
+            let row = row.unwrap_or_else(|e| unreachable!("{e}"));
+            row.into_columns()
+                .into_iter()
+                .map(|(name, field)| {
+                    let text = match field {
+                        Field::Null => String::new(),
+                        Field::Bool(v) => v.to_string(),
+                        Field::Long(v) => v.to_string(),
+                        Field::Double(v) => format!("{v:?}"),
+                        Field::Str(v) => v,
+                        other => unreachable!("unexpected field {other:?}"),
+                    };
+                    (name, text)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// A CSV table without quoted fields (the test sweeps vary no text).
+fn read_csv(path: &Path) -> Table {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| unreachable!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    lines.map(|l| header.iter().zip(l.split(',')).map(|(h, v)| ((*h).to_owned(), v.to_owned())).collect()).collect()
+}
+
+fn without_seconds(table: &Table) -> Table {
+    table.iter().map(|r| r.iter().filter(|(k, _)| *k != "seconds").map(|(k, v)| (k.clone(), v.clone())).collect()).collect()
+}
+
+/// A quick sweep of `n_seeds` × 2 cases: a small box optimised on the Omni and on a custom device.
+fn quick_sweep(dir: &Path, n_seeds: usize) -> PathBuf {
+    let path = dir.join("quick.toml");
+    let text = format!(
+        r#"
+[sweep]
+budget = 300
+[axes]
+"device.l1" = [129.0, 110.0]
+"optimise.seed" = {{ from = 0, to = {} }}
+[base.device]
+model = "phantom"
+l1 = 129.0
+l2 = 133.0
+theta1 = [-50.0, 55.0]
+theta2 = [0.0, 15.0, 30.0, 40.0, 50.0, 60.0, 80.0, 90.0, 105.0]
+theta3_min = [-20.0, -15.0, -9.0, 0.0, 10.0, 20.0, 40.0, 50.0, 60.0]
+theta3_max = [65.0, 90.0, 105.0, 110.0, 112.0, 113.0, 114.0, 114.0, 110.0]
+[base.evaluate]
+resolution = 4.0
+[[base.part]]
+shape = "box"
+size = [60.0, 60.0, 60.0]
+"#,
+        n_seeds - 1
+    );
+    std::fs::write(&path, text).unwrap_or_else(|e| unreachable!("{e}"));
+    path
+}
+
+fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"))
+}
+
+fn journal(out: &Path) -> PathBuf {
+    PathBuf::from(format!("{}.journal.jsonl", out.display()))
+}
+
+fn expected_ids(sweep: &Path) -> Vec<String> {
+    let (code, out, err) = muplace(&["sweep", &s(sweep), "--out", "unused.parquet", "--dry-run", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    json(&out)["cases"]
+        .as_array()
+        .map(|cases| cases.iter().filter_map(|c| c["case_id"].as_str().map(str::to_owned)).collect())
+        .unwrap_or_default()
+}
+
+#[test]
+fn the_links_example_writes_a_parquet_table_whose_omni_case_is_muplace_optimise() {
+    let dir = tempdir();
+    let out = dir.path().join("study.parquet");
+    let (code, stdout, err) = muplace(&["sweep", "examples/sweep-links.toml", "--out", &s(&out), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let summary = json(&stdout);
+    assert_eq!(summary["cases"], 9);
+    assert_eq!(summary["computed"], 9);
+    assert!(!journal(&out).exists(), "the journal is removed once the table is written");
+    let table = read_parquet(&out);
+    assert_eq!(table.len(), 9);
+    let columns: Vec<&str> = table[0].keys().map(String::as_str).collect();
+    for key in ["case", "case_id", "device.l1", "device.l2", "mu_v", "reachable_fraction", "feasible", "position_x_mm",
+        "quaternion_w", "seconds", "evaluations"]
+    {
+        assert!(columns.contains(&key), "{key} missing from {columns:?}");
+    }
+    // The first axis varies slowest.
+    let l1: Vec<&str> = table.iter().map(|r| r["device.l1"].as_str()).collect();
+    assert_eq!(l1, ["103.2", "103.2", "103.2", "129.0", "129.0", "129.0", "154.8", "154.8", "154.8"]);
+    // At the Omni's link lengths the case is the shoulder of examples/shoulder.toml: the same μ_v to the last bit.
+    let omni = table.iter().find(|r| r["device.l1"] == "129.0" && r["device.l2"] == "133.0");
+    let (code, stdout, err) = muplace(&["optimise", "examples/shoulder.toml", "--budget", "2000", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let reference = json(&stdout);
+    let mu = reference["mu_v"].as_f64().map(|v| format!("{v:?}"));
+    assert_eq!(omni.map(|r| r["mu_v"].clone()), mu);
+    assert_eq!(omni.map(|r| r["evaluations"].clone()), Some(reference["optimiser"]["evaluations"].to_string()));
+    assert!(table.iter().all(|r| r["feasible"] == "true" && r["reachable_fraction"] == "1.0"));
+}
+
+#[test]
+fn csv_and_parquet_hold_the_same_rows_and_jobs_do_not_change_them() {
+    let dir = tempdir();
+    let sweep = quick_sweep(dir.path(), 2);
+    let (parquet, csv) = (dir.path().join("t.parquet"), dir.path().join("t.csv"));
+    let (code, _, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&parquet)]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&csv), "--jobs", "2"]);
+    assert_eq!(code, 0, "{err}");
+    let (a, b) = (read_parquet(&parquet), read_csv(&csv));
+    assert_eq!(a.len(), 4);
+    assert_eq!(without_seconds(&a), without_seconds(&b));
+    assert_eq!(a.iter().map(|r| r["case_id"].clone()).collect::<Vec<_>>(), expected_ids(&sweep));
+    // A rerun finds every case in the table and runs none; the table is unchanged.
+    let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&parquet), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!((json(&stdout)["computed"].clone(), json(&stdout)["reused"].clone()), (0.into(), 4.into()));
+    assert_eq!(read_parquet(&parquet), a);
+    let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&csv), "--json"]);
+    assert_eq!((code, json(&stdout)["reused"].clone()), (0, 4.into()), "{err}");
+    // Growing the sweep runs only the new cases and drops nothing.
+    let bigger = quick_sweep(dir.path(), 3);
+    let (code, stdout, err) = muplace(&["sweep", &s(&bigger), "--out", &s(&parquet), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!((json(&stdout)["computed"].clone(), json(&stdout)["reused"].clone()), (2.into(), 4.into()));
+    let grown = read_parquet(&parquet);
+    assert_eq!(grown.len(), 6);
+    let kept: Vec<_> = without_seconds(&grown).into_iter().filter(|r| r["optimise.seed"] != "2").collect();
+    let old: Vec<_> = without_seconds(&a).into_iter().map(|mut r| {
+        // Case numbers shift when an axis grows; the case itself (its id and results) is the same.
+        r.remove("case");
+        r
+    }).collect();
+    let kept: Vec<_> = kept.into_iter().map(|mut r| {
+        r.remove("case");
+        r
+    }).collect();
+    assert_eq!(kept, old);
+}
+
+/// Wait until the journal has at least `lines` complete lines (or the child ends).
+fn wait_for_journal(child: &mut std::process::Child, journal: &Path, lines: usize) {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let n = std::fs::read_to_string(journal).map(|t| t.matches('\n').count()).unwrap_or(0);
+        if n >= lines {
+            return;
+        }
+        if let Ok(Some(status)) = child.try_wait() {
+            unreachable!("the sweep ended ({status}) before its journal had {lines} lines");
+        }
+        assert!(Instant::now() < deadline, "the journal never reached {lines} lines");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn spawn_sweep(sweep: &Path, out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_muplace"))
+        .args(["sweep", &s(sweep), "--out", &s(out)])
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| unreachable!("cannot run muplace: {e}"))
+}
+
+#[test]
+fn a_killed_sweep_resumes_without_losing_or_duplicating_a_case() {
+    let dir = tempdir();
+    let sweep = quick_sweep(dir.path(), 6);
+    let ids = expected_ids(&sweep);
+    assert_eq!(ids.len(), 12);
+    let out = dir.path().join("killed.parquet");
+    let mut child = spawn_sweep(&sweep, &out);
+    wait_for_journal(&mut child, &journal(&out), 3);
+    assert!(matches!(child.try_wait(), Ok(None)), "the sweep must still be running when it is killed");
+    child.kill().unwrap_or_else(|e| unreachable!("{e}")); // SIGKILL: no handler runs
+    let _ = child.wait();
+    assert!(!out.exists(), "a killed sweep writes no table");
+    let journal_text = std::fs::read_to_string(journal(&out)).unwrap_or_default();
+    let before = journal_text.matches('\n').count();
+    assert!((3..12).contains(&before), "{before} cases in the journal");
+    // A torn last line (a kill in the middle of a write) is ignored.
+    std::fs::write(journal(&out), format!("{journal_text}{{\"case\": 7, \"case_id\": \"0123")).unwrap_or_else(|e| unreachable!("{e}"));
+
+    let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&out), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("ignored 1 unreadable line"), "{err}");
+    let summary = json(&stdout);
+    assert_eq!(summary["reused"], before);
+    assert_eq!(summary["computed"], 12 - before);
+    let resumed = read_parquet(&out);
+    let got: Vec<String> = resumed.iter().map(|r| r["case_id"].clone()).collect();
+    assert_eq!(got, ids, "every case exactly once, in order");
+    assert_eq!(got.iter().collect::<BTreeSet<_>>().len(), 12);
+    assert!(!journal(&out).exists());
+    // The same rows as a run that was never interrupted.
+    let fresh = dir.path().join("fresh.parquet");
+    let (code, _, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&fresh)]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(without_seconds(&resumed), without_seconds(&read_parquet(&fresh)));
+}
+
+#[test]
+fn ctrl_c_keeps_the_finished_cases_and_a_rerun_completes() {
+    let dir = tempdir();
+    let sweep = quick_sweep(dir.path(), 6);
+    let out = dir.path().join("interrupted.csv");
+    let mut child = spawn_sweep(&sweep, &out);
+    wait_for_journal(&mut child, &journal(&out), 2);
+    let pid = child.id().to_string();
+    let sent = Command::new("kill").args(["-INT", &pid]).status().map(|s| s.success()).unwrap_or(false);
+    assert!(sent, "kill -INT failed");
+    let status = child.wait().unwrap_or_else(|e| unreachable!("{e}"));
+    if status.code() == Some(0) {
+        return; // it finished before the signal arrived: nothing to resume
+    }
+    assert_eq!(status.code(), Some(130));
+    assert!(!out.exists());
+    let kept = std::fs::read_to_string(journal(&out)).unwrap_or_default().lines().count();
+    assert!(kept >= 2);
+    let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&out), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(json(&stdout)["reused"], kept);
+    assert_eq!(read_csv(&out).iter().map(|r| r["case_id"].clone()).collect::<Vec<_>>(), expected_ids(&sweep));
+}
+
+#[test]
+fn bad_sweeps_and_arguments_exit_2_with_a_location() {
+    let dir = tempdir();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "base = \"missing.toml\"\n").unwrap_or_else(|e| unreachable!("{e}"));
+    let (code, _, err) = muplace(&["sweep", &s(&bad), "--out", "x.parquet"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.toml:1:1") && err.contains("missing.toml"), "{err}");
+    let shoulder = s(&root().join("examples/shoulder.toml"));
+    std::fs::write(&bad, format!("base = {shoulder:?}\n[axes]\n\"part[1].radius\" = [20.0, -1.0]\n"))
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let (code, _, err) = muplace(&["sweep", &s(&bad), "--out", "x.parquet"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.toml case 1") && err.contains("part[1].radius") && err.contains("greater than 0"), "{err}");
+    std::fs::write(&bad, format!("base = {shoulder:?}\n[axes]\n\"part[9].radius\" = [20.0]\n"))
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let (code, _, err) = muplace(&["sweep", &s(&bad), "--out", "x.parquet"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.toml:3:1") && err.contains("has 4 entries"), "{err}");
+    let (code, _, err) = muplace(&["sweep", "examples/sweep-links.toml", "--out", "x.xlsx"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("FILE.parquet or FILE.csv"), "{err}");
+    let (code, _, _) = muplace(&["sweep", "examples/sweep-links.toml", "--out", "x.csv", "--jobs", "0"]);
+    assert_eq!(code, 2);
+    // A table that is not one of ours is not overwritten.
+    let foreign = dir.path().join("foreign.parquet");
+    std::fs::write(&foreign, "not parquet").unwrap_or_else(|e| unreachable!("{e}"));
+    let (code, _, err) = muplace(&["sweep", "examples/sweep-links.toml", "--out", &s(&foreign)]);
+    assert_eq!(code, 2);
+    assert!(err.contains("cannot read the existing"), "{err}");
+    assert_eq!(std::fs::read_to_string(&foreign).unwrap_or_default(), "not parquet");
+}
+
+#[test]
+fn every_example_sweep_expands() {
+    for entry in std::fs::read_dir(root().join("examples")).into_iter().flatten().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with("sweep-") && name.ends_with(".toml") {
+            let sweep = muplace::spec::Sweep::from_file(&entry.path());
+            assert!(sweep.as_ref().is_ok_and(|s| !s.cases.is_empty()), "{name}: {:?}", sweep.err());
+        }
+    }
+}
