@@ -1,1 +1,29 @@
-fn main() {}
+//! The whole placement search (`muplace optimise`): the cube and the shoulder, full 6 DoF, default budgets.
+//!
+//! `cargo bench --bench optimise` (full) or `cargo bench --bench optimise -- --quick --noplot` (quick).
+
+#![allow(missing_docs, clippy::expect_used)]
+
+mod common;
+
+use std::hint::black_box;
+use std::ops::ControlFlow;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn optimise(c: &mut Criterion) {
+    let mut group = c.benchmark_group("optimise");
+    group.sample_size(10);
+    for (name, spec) in [("cube", common::cube()), ("shoulder", common::shoulder())] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let run = spec.optimise(&Default::default(), &mut |_| ControlFlow::Continue(())).expect("optimises");
+                black_box(run.report.best.mu_v)
+            });
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, optimise);
+criterion_main!(benches);

@@ -59,6 +59,7 @@ status=0
 # shellcheck disable=SC2086 # FUZZ_ARGS is a list of flags
 nice -n 10 cargo fuzz run "${build[@]}" "$target" "$corpus" -- \
     -max_total_time="$seconds" -jobs=1 -workers=1 -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 \
+    -dict="$fuzz/$target.dict" \
     ${FUZZ_ARGS:-} || status=$?
 t1=$(date +%s)
 log="$artifacts/fuzz-0.log"
@@ -68,7 +69,7 @@ after=$(findings)
 echo
 echo "== fuzz target '$target': started $started, ran $((t1 - t0)) s (asked for $seconds s)"
 if [ -f "$log" ]; then
-    grep -E '^(Done [0-9]+ runs|stat::)' "$log" || true
+    grep -E '^(#[0-9]+[[:space:]]+DONE|Done [0-9]+ runs|stat::)' "$log" || true
     grep -E '^(==[0-9]+==|thread .* panicked|SUMMARY|artifact_prefix|Test unit written)' "$log" || true
 fi
 echo "corpus: $(find "$corpus" -type f | wc -l) files, $(du -sh "$corpus" | cut -f1)"

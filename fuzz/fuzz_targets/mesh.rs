@@ -55,7 +55,7 @@ fuzz_target!(|data: &[u8]| {
     let _ = mesh.contains(&Point::new(f64::NAN, centre.y, centre.z));
     // A coarse sampling of the mesh as an EW (grid of about CELLS cells whatever the size).
     let h = (hi - lo).max() / CELLS.cbrt();
-    let part = Part::new("ew", Shape::Mesh(mesh), [0.0; 3], nalgebra::UnitQuaternion::identity(), Mode::Add);
+    let part = Part::new("ew", Shape::Mesh(mesh.into()), [0.0; 3], nalgebra::UnitQuaternion::identity(), Mode::Add);
     let Ok(ew) = EffectiveWorkspace::new(vec![part]) else { return };
     let sampled = SampledWorkspace::new(&ew, h);
     if *DEBUG {

@@ -16,7 +16,7 @@ use std::sync::LazyLock;
 
 use libfuzzer_sys::fuzz_target;
 use muplace_geometry::{MAX_GRID_CELLS, MAX_SAMPLES, Placement};
-use muplace_spec::{EvaluateOverrides, OptimiseOverrides, Spec, SpecError};
+use muplace_spec::{EvaluateOverrides, EvaluationReport, OptimiseOverrides, Spec, SpecError};
 
 /// Samples an evaluation may take: a few milliseconds per input.
 const EVALUATE_SAMPLES: f64 = 20_000.0;
@@ -52,6 +52,26 @@ fn cheap_resolution(spec: &Spec, samples: f64) -> f64 {
     (hi - lo).max() / samples.cbrt()
 }
 
+/// What every report must satisfy, whatever the spec: a unit quaternion, fractions in [0, 1], a finite μ_v
+/// (in [0, 1] for the inverse condition) and at least one sample.
+fn check(report: &EvaluationReport) {
+    let q = report.placement.quaternion_wxyz;
+    let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+    assert!((norm - 1.0).abs() < 1e-9, "the placement's quaternion {q:?} has norm {norm}");
+    assert!(report.samples > 0, "a report without samples");
+    let fraction = |f: f64| (0.0..=1.0).contains(&f);
+    assert!(fraction(report.reachable_fraction), "reachable_fraction {}", report.reachable_fraction);
+    assert!(report.mu_v.is_finite() && report.mu_v >= 0.0, "mu_v {}", report.mu_v);
+    assert!(report.mu_v_error.is_finite() && report.mu_v_error >= 0.0, "mu_v_error {}", report.mu_v_error);
+    if report.index == "inverse-condition" {
+        assert!(report.mu_v <= 1.0 + 1e-12, "an inverse condition μ_v of {}", report.mu_v);
+    }
+    for part in &report.parts {
+        assert!(fraction(part.reachable_fraction), "part {}: reachable_fraction {}", part.name, part.reachable_fraction);
+        assert!(part.mu_v.is_finite() && part.mu_v >= 0.0, "part {}: mu_v {}", part.name, part.mu_v);
+    }
+}
+
 /// Render an error the ways the interfaces do (message, location), which must not panic either.
 fn render(e: &SpecError) {
     if *DEBUG {
@@ -85,13 +105,14 @@ fuzz_target!(|data: &[u8]| {
             if *DEBUG {
                 eprintln!("evaluated: {} samples at {} mm, mu_v {}", report.samples, report.resolution_mm, report.mu_v);
             }
+            check(&report);
             let _ = serde_json::to_string(&report);
             let _ = report.placement.to_toml();
         }
         Err(e) => render(&e),
     }
-    // One input in 16 (by length) also runs a short optimisation.
-    if data.len() % 16 == 0 || *OPTIMISE {
+    // One input in 16 (by length), and those that ask for it, also run a short optimisation.
+    if data.len() % 16 == 0 || text.starts_with("# fuzz: optimise") || *OPTIMISE {
         let overrides = OptimiseOverrides {
             evaluate: EvaluateOverrides {
                 resolution_mm: Some(cheap_resolution(&spec, OPTIMISE_SAMPLES).max(own)),
@@ -104,6 +125,10 @@ fuzz_target!(|data: &[u8]| {
             Ok(optimised) => {
                 if *DEBUG {
                     eprintln!("optimised: {} evaluations, mu_v {}", optimised.report.optimiser.evaluations, optimised.report.best.mu_v);
+                }
+                check(&optimised.report.best);
+                if let Some(baseline) = &optimised.report.baseline {
+                    check(baseline);
                 }
                 let _ = serde_json::to_string(&optimised.report);
             }

@@ -17,7 +17,8 @@ The Python binding of the muplace Rust library (SPEC §6). Everything is compute
 >>> ev.to_dict()["mu_v"] == ev.mu_v
 True
 
-See ``muplace/_muplace.pyi`` for the full, typed API.
+See ``muplace/_muplace.pyi`` for the full, typed API, and ``muplace.sweep`` (docs/sweeps.md) for sweeps: every case
+of a sweep file run here or through any ``concurrent.futures``-style executor.
 """
 
 from muplace._muplace import (
@@ -34,9 +35,10 @@ from muplace._muplace import (
     SpecError,
     __version__,
     builtin_devices,
+    expand_sweep,
+    run_sweep_case,
 )
 from muplace.sweep import cases as sweep_cases
-from muplace.sweep import run_case as run_sweep_case
 from muplace.sweep import sweep
 from muplace.sweep import table as sweep_table
 
@@ -54,6 +56,7 @@ __all__ = [
     "SpecError",
     "__version__",
     "builtin_devices",
+    "expand_sweep",
     "run_sweep_case",
     "sweep",
     "sweep_cases",

@@ -12,9 +12,14 @@ import muplace._muplace
 from conftest import ROOT
 
 
+# Written in Python (python/muplace/sweep.py) on top of the extension; everything else is the extension's own.
+PYTHON_LEVEL = {"sweep", "sweep_cases", "sweep_table"}
+
+
 def test_exports() -> None:
-    assert set(muplace.__all__) == set(muplace._muplace.__all__)
-    for name in muplace.__all__:
+    assert set(muplace.__all__) - PYTHON_LEVEL == set(muplace._muplace.__all__)
+    assert PYTHON_LEVEL <= set(muplace.__all__)
+    for name in set(muplace.__all__) - PYTHON_LEVEL:
         assert getattr(muplace, name) is getattr(muplace._muplace, name)
     assert muplace.__version__.count(".") == 2
     assert Path(muplace.__file__).with_name("py.typed").exists()

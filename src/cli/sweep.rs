@@ -30,8 +30,8 @@ pub struct SweepArgs {
     /// FILE.journal.jsonl after an interruption, are not run again.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
-    /// Cases run at once. Each optimisation already spreads over every core, so 1 (the default) is best unless
-    /// the cases are small and the machine has many cores.
+    /// Cases run at once. Each optimisation already spreads over every core, so more jobs gain little (10–20 % on
+    /// 2 cores); they help most with many small cases on many cores. The rows do not depend on it.
     #[arg(long, value_name = "N", default_value_t = 1)]
     jobs: usize,
     /// List the cases (their varied values, ids and whether they are done) and exit without running any.
@@ -77,6 +77,7 @@ pub fn journal_path(out: &Path) -> PathBuf {
 }
 
 /// Run `muplace sweep`.
+#[allow(clippy::too_many_lines)] // the steps of a run, in order: read, resume, run, write, report
 pub fn run(args: &SweepArgs) -> Result<(), Failure> {
     let start = Instant::now();
     let format = Format::of(&args.out)?;
@@ -187,6 +188,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Failure> {
 }
 
 /// Run `todo` on `jobs` threads; each finished row goes to the journal at once. Returns how many ran.
+#[allow(clippy::too_many_lines)]
 fn run_cases(
     sweep: &Sweep,
     todo: &[&SweepCase],
@@ -349,7 +351,7 @@ fn stored_result(row: &serde_json::Map<String, serde_json::Value>, results: &[Co
 // --- Parquet ----------------------------------------------------------------------------------------------------
 
 /// The table as a Parquet file: one row group, every column OPTIONAL (null where a case does not set a varied
-/// key), text as UTF-8 strings, no compression. pandas (pyarrow), polars and DuckDB read it.
+/// key), text as UTF-8 strings, no compression. pandas (pyarrow) and polars read it.
 pub fn parquet_bytes(
     sweep_file: &str,
     columns: &[Column],
@@ -590,8 +592,9 @@ fn cell_text(cell: &Cell) -> String {
     match cell {
         Cell::Null => "-".to_owned(),
         Cell::Int(v) => v.to_string(),
-        Cell::Float(v) => format!("{v}"),
+        Cell::Float(v) => format!("{v:?}"),
         Cell::Bool(v) => v.to_string(),
+        Cell::Text(v) if v.chars().count() > 40 => format!("{}…", v.chars().take(39).collect::<String>()),
         Cell::Text(v) => v.clone(),
     }
 }

@@ -1,5 +1,7 @@
 //! Integration tests of the muplace package: the CLI end to end, the optimiser's quality, and the paper
 //! reproduction table in docs/.
+// Tests compare floats exactly where bit-identical results are the claim, and keep helpers terse.
+#![allow(clippy::float_cmp, clippy::must_use_candidate, clippy::type_complexity, clippy::map_unwrap_or)]
 
 mod cli;
 mod figures;

@@ -69,7 +69,10 @@ fn read_csv(path: &Path) -> Table {
 }
 
 fn without_seconds(table: &Table) -> Table {
-    table.iter().map(|r| r.iter().filter(|(k, _)| *k != "seconds").map(|(k, v)| (k.clone(), v.clone())).collect()).collect()
+    table
+        .iter()
+        .map(|r| r.iter().filter(|(k, _)| *k != "seconds").map(|(k, v)| (k.clone(), v.clone())).collect())
+        .collect()
 }
 
 /// A quick sweep of `n_seeds` × 2 cases: a small box optimised on the Omni and on a custom device.
@@ -132,9 +135,19 @@ fn the_links_example_writes_a_parquet_table_whose_omni_case_is_muplace_optimise(
     let table = read_parquet(&out);
     assert_eq!(table.len(), 9);
     let columns: Vec<&str> = table[0].keys().map(String::as_str).collect();
-    for key in ["case", "case_id", "device.l1", "device.l2", "mu_v", "reachable_fraction", "feasible", "position_x_mm",
-        "quaternion_w", "seconds", "evaluations"]
-    {
+    for key in [
+        "case",
+        "case_id",
+        "device.l1",
+        "device.l2",
+        "mu_v",
+        "reachable_fraction",
+        "feasible",
+        "position_x_mm",
+        "quaternion_w",
+        "seconds",
+        "evaluations",
+    ] {
         assert!(columns.contains(&key), "{key} missing from {columns:?}");
     }
     // The first axis varies slowest.
@@ -179,15 +192,21 @@ fn csv_and_parquet_hold_the_same_rows_and_jobs_do_not_change_them() {
     let grown = read_parquet(&parquet);
     assert_eq!(grown.len(), 6);
     let kept: Vec<_> = without_seconds(&grown).into_iter().filter(|r| r["optimise.seed"] != "2").collect();
-    let old: Vec<_> = without_seconds(&a).into_iter().map(|mut r| {
-        // Case numbers shift when an axis grows; the case itself (its id and results) is the same.
-        r.remove("case");
-        r
-    }).collect();
-    let kept: Vec<_> = kept.into_iter().map(|mut r| {
-        r.remove("case");
-        r
-    }).collect();
+    let old: Vec<_> = without_seconds(&a)
+        .into_iter()
+        .map(|mut r| {
+            // Case numbers shift when an axis grows; the case itself (its id and results) is the same.
+            r.remove("case");
+            r
+        })
+        .collect();
+    let kept: Vec<_> = kept
+        .into_iter()
+        .map(|mut r| {
+            r.remove("case");
+            r
+        })
+        .collect();
     assert_eq!(kept, old);
 }
 
@@ -220,9 +239,9 @@ fn spawn_sweep(sweep: &Path, out: &Path) -> std::process::Child {
 #[test]
 fn a_killed_sweep_resumes_without_losing_or_duplicating_a_case() {
     let dir = tempdir();
-    let sweep = quick_sweep(dir.path(), 6);
+    let sweep = quick_sweep(dir.path(), 8);
     let ids = expected_ids(&sweep);
-    assert_eq!(ids.len(), 12);
+    assert_eq!(ids.len(), 16);
     let out = dir.path().join("killed.parquet");
     let mut child = spawn_sweep(&sweep, &out);
     wait_for_journal(&mut child, &journal(&out), 3);
@@ -232,20 +251,21 @@ fn a_killed_sweep_resumes_without_losing_or_duplicating_a_case() {
     assert!(!out.exists(), "a killed sweep writes no table");
     let journal_text = std::fs::read_to_string(journal(&out)).unwrap_or_default();
     let before = journal_text.matches('\n').count();
-    assert!((3..12).contains(&before), "{before} cases in the journal");
+    assert!((3..16).contains(&before), "{before} cases in the journal");
     // A torn last line (a kill in the middle of a write) is ignored.
-    std::fs::write(journal(&out), format!("{journal_text}{{\"case\": 7, \"case_id\": \"0123")).unwrap_or_else(|e| unreachable!("{e}"));
+    std::fs::write(journal(&out), format!("{journal_text}{{\"case\": 7, \"case_id\": \"0123"))
+        .unwrap_or_else(|e| unreachable!("{e}"));
 
     let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&out), "--json"]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("ignored 1 unreadable line"), "{err}");
     let summary = json(&stdout);
     assert_eq!(summary["reused"], before);
-    assert_eq!(summary["computed"], 12 - before);
+    assert_eq!(summary["computed"], 16 - before);
     let resumed = read_parquet(&out);
     let got: Vec<String> = resumed.iter().map(|r| r["case_id"].clone()).collect();
     assert_eq!(got, ids, "every case exactly once, in order");
-    assert_eq!(got.iter().collect::<BTreeSet<_>>().len(), 12);
+    assert_eq!(got.iter().collect::<BTreeSet<_>>().len(), 16);
     assert!(!journal(&out).exists());
     // The same rows as a run that was never interrupted.
     let fresh = dir.path().join("fresh.parquet");
@@ -291,7 +311,10 @@ fn bad_sweeps_and_arguments_exit_2_with_a_location() {
         .unwrap_or_else(|e| unreachable!("{e}"));
     let (code, _, err) = muplace(&["sweep", &s(&bad), "--out", "x.parquet"]);
     assert_eq!(code, 2);
-    assert!(err.contains("bad.toml case 1") && err.contains("part[1].radius") && err.contains("greater than 0"), "{err}");
+    assert!(
+        err.contains("bad.toml case 1") && err.contains("part[1].radius") && err.contains("greater than 0"),
+        "{err}"
+    );
     std::fs::write(&bad, format!("base = {shoulder:?}\n[axes]\n\"part[9].radius\" = [20.0]\n"))
         .unwrap_or_else(|e| unreachable!("{e}"));
     let (code, _, err) = muplace(&["sweep", &s(&bad), "--out", "x.parquet"]);
@@ -315,9 +338,41 @@ fn bad_sweeps_and_arguments_exit_2_with_a_location() {
 fn every_example_sweep_expands() {
     for entry in std::fs::read_dir(root().join("examples")).into_iter().flatten().flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        if name.starts_with("sweep-") && name.ends_with(".toml") {
+        if name.starts_with("sweep-") && entry.path().extension().is_some_and(|e| e == "toml") {
             let sweep = muplace::spec::Sweep::from_file(&entry.path());
             assert!(sweep.as_ref().is_ok_and(|s| !s.cases.is_empty()), "{name}: {:?}", sweep.err());
         }
+    }
+}
+
+#[test]
+fn the_committed_design_study_is_what_the_code_computes() {
+    // docs/design-study.md: rerun the best case and the Omni's, and check the committed table to the last bit.
+    let sweep = muplace::spec::Sweep::from_file(&root().join("examples/sweep-design-study.toml"))
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let table = read_csv(&root().join("docs/design-study.csv"));
+    let ids: Vec<&str> = table.iter().map(|r| r["case_id"].as_str()).collect();
+    let expected: Vec<&str> = sweep.cases.iter().map(|c| c.id.as_str()).collect();
+    assert_eq!(
+        ids, expected,
+        "docs/design-study.csv is not the table of examples/sweep-design-study.toml: rerun scripts/design-study.py"
+    );
+    let mu = |r: &BTreeMap<String, String>| r["mu_v"].parse::<f64>().unwrap_or(f64::NAN);
+    let best = table.iter().max_by(|a, b| mu(a).total_cmp(&mu(b)));
+    let omni =
+        table.iter().find(|r| r["device.l1"] == "129.0" && r["device.l2"] == "133.0" && r["optimise.seed"] == "0");
+    let columns = sweep.columns();
+    let mu_at = columns.iter().position(|c| c.name == "mu_v").unwrap_or_default();
+    for row in [best, omni].into_iter().flatten() {
+        let case = &sweep.cases[row["case"].parse::<usize>().unwrap_or_default()];
+        let cells =
+            case.run(None, &mut |_| std::ops::ControlFlow::Continue(())).unwrap_or_else(|e| unreachable!("{e}"));
+        let row_now = muplace::spec::Sweep::row(case, &cells);
+        assert_eq!(
+            row_now[mu_at],
+            muplace::spec::Cell::Float(mu(row)),
+            "case {} of the design study changed: rerun python3 scripts/design-study.py",
+            case.index
+        );
     }
 }

@@ -13,7 +13,9 @@ pub enum CoreError {
         value: f64,
     },
     /// A link length past the longest the model supports.
-    #[error("`{key}` must be at most {max} mm, found {value}; longer links are outside the PHANToM family muplace models")]
+    #[error(
+        "`{key}` must be at most {max} mm, found {value}; longer links are outside the PHANToM family muplace models"
+    )]
     TooLong {
         /// The parameter's key.
         key: &'static str,

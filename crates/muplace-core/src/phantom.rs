@@ -287,16 +287,20 @@ impl PhantomDevice {
         mu: &mut [f64],
         reachable: &mut [bool],
     ) {
-        self.batch::<false>([0.0; 3], xs, ys, zs, index, mu, reachable);
+        let n = xs.len();
+        assert!(
+            ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
+            "batch slices of different lengths"
+        );
+        self.dispatch(Identity, xs, ys, zs, index, &mut Store { mu, reachable });
     }
 
-    /// [`PhantomDevice::manipulability_batch`] at the points `p + offset` (a user frame's origin), each sum
-    /// rounded exactly as [`crate::UserFrame::to_device`] rounds it. `OFFSET = false` skips the sums (adding
-    /// zero would turn −0 into +0 and change the yaw of points on the axis).
+    /// [`PhantomDevice::manipulability_batch`] at the points `mapping(p)`, each coordinate rounded exactly as
+    /// the point-by-point path rounds it.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn batch<const OFFSET: bool>(
+    pub(crate) fn batch<M: Mapping>(
         &self,
-        offset: [f64; 3],
+        mapping: M,
         xs: &[f64],
         ys: &[f64],
         zs: &[f64],
@@ -309,18 +313,18 @@ impl PhantomDevice {
             ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
             "batch slices of different lengths"
         );
-        self.dispatch::<OFFSET, _>(offset, xs, ys, zs, index, &mut Store { mu, reachable });
+        self.dispatch(mapping, xs, ys, zs, index, &mut Store { mu, reachable });
     }
 
-    /// Adds to `sum`, in point order, μ of every reachable point among `p + offset` and returns how many
+    /// Adds to `sum`, in point order, μ of every reachable point among `mapping(p)` and returns how many
     /// there are: the loop `for p { if reachable { sum += μ } }` over [`Device::manipulability`], bit for bit,
-    /// without the intermediate arrays (the in-order sum runs beside the gathers of the reachability grid).
+    /// without intermediate arrays (the in-order sum runs beside the gathers of the reachability grid).
     ///
     /// # Panics
     /// When the three slices do not all have the same length.
-    pub(crate) fn sum_reachable<const OFFSET: bool>(
+    pub(crate) fn sum_reachable<M: Mapping>(
         &self,
-        offset: [f64; 3],
+        mapping: M,
         xs: &[f64],
         ys: &[f64],
         zs: &[f64],
@@ -330,14 +334,14 @@ impl PhantomDevice {
         let n = xs.len();
         assert!(ys.len() == n && zs.len() == n, "batch slices of different lengths");
         let mut sink = Sum { sum: *sum, count: 0 };
-        self.dispatch::<OFFSET, _>(offset, xs, ys, zs, index, &mut sink);
+        self.dispatch(mapping, xs, ys, zs, index, &mut sink);
         *sum = sink.sum;
         sink.count
     }
 
-    fn dispatch<const OFFSET: bool, S: Sink>(
+    fn dispatch<M: Mapping, S: Sink>(
         &self,
-        offset: [f64; 3],
+        mapping: M,
         xs: &[f64],
         ys: &[f64],
         zs: &[f64],
@@ -346,35 +350,40 @@ impl PhantomDevice {
     ) {
         match index {
             ManipulabilityIndex::InverseCondition => {
-                self.kernel::<InverseCondition, OFFSET, S>(offset, xs, ys, zs, sink);
+                self.kernel::<InverseCondition, M, S>(mapping, xs, ys, zs, sink);
             }
-            ManipulabilityIndex::Yoshikawa => self.kernel::<Yoshikawa, OFFSET, S>(offset, xs, ys, zs, sink),
+            ManipulabilityIndex::Yoshikawa => self.kernel::<Yoshikawa, M, S>(mapping, xs, ys, zs, sink),
             ManipulabilityIndex::MinSingularValue => {
-                self.kernel::<MinSingularValue, OFFSET, S>(offset, xs, ys, zs, sink);
+                self.kernel::<MinSingularValue, M, S>(mapping, xs, ys, zs, sink);
             }
         }
     }
 
     /// The batch kernel for one index, block by block. Pass 1 is straight-line arithmetic over the block
-    /// (vectorised: the closed form, the yaw-sector test, the grid index); pass 2 reads the grid (a gather),
-    /// sends the rare points on the grid's boundary cells (the yaw axis among them) to the exact tests and
-    /// hands each point's `(μ, reachable)` to the sink.
+    /// (vectorised: the mapping into the kinematic frame, the closed form, the yaw-sector test, the grid
+    /// index); pass 2 reads the grid (a gather), sends the rare points on the grid's boundary cells (the yaw
+    /// axis among them) to the exact tests and hands each point's `(μ, reachable)` to the sink.
     #[inline(never)]
-    fn kernel<I: IndexFn, const OFFSET: bool, S: Sink>(
-        &self,
-        offset: [f64; 3],
-        xs: &[f64],
-        ys: &[f64],
-        zs: &[f64],
-        sink: &mut S,
-    ) {
+    fn kernel<I: IndexFn, M: Mapping, S: Sink>(&self, mapping: M, xs: &[f64], ys: &[f64], zs: &[f64], sink: &mut S) {
         let grid = self.grid();
         let form = ClosedForm::new(self.params.l1, self.params.l2);
         let [(s_lo, c_lo), (s_hi, c_hi)] = self.sector;
         let narrow = self.theta1.1 - self.theta1.0 <= PI;
+        let mut moved = [[0.0f64; BLOCK]; 3];
         for (b, ((bx, by), bz)) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(zs.chunks(BLOCK)).enumerate() {
             let n = bx.len();
-            let (by, bz) = (&by[..n], &bz[..n]);
+            // Pass 0: into the kinematic frame, in a loop of its own (fused into pass 1, its constants would
+            // crowd the vector registers).
+            let (bx, by, bz): (&[f64], &[f64], &[f64]) = if M::IDENTITY {
+                (bx, &by[..n], &bz[..n])
+            } else {
+                let [mx, my, mz] = &mut moved;
+                let (mx, my, mz, by, bz) = (&mut mx[..n], &mut my[..n], &mut mz[..n], &by[..n], &bz[..n]);
+                for k in 0..n {
+                    [mx[k], my[k], mz[k]] = mapping.map(bx[k], by[k], bz[k]);
+                }
+                (mx, my, mz)
+            };
             let mut bmu = [0.0f64; BLOCK];
             let bmu = &mut bmu[..n];
             // Pass 1, vectorised: μ, and per point the index of a grid cell that decides its reachability, or
@@ -385,11 +394,7 @@ impl PhantomDevice {
             let mut cells = [0.0f64; BLOCK];
             let cells = &mut cells[..n];
             for k in 0..n {
-                let (x, y, z) = if OFFSET {
-                    (bx[k] + offset[0], by[k] + offset[1], bz[k] + offset[2])
-                } else {
-                    (bx[k], by[k], bz[k])
-                };
+                let (x, y, z) = (bx[k], by[k], bz[k]);
                 let h_sq = x * x + z * z;
                 let h = h_sq.sqrt();
                 let l_sq = h_sq + y * y;
@@ -412,7 +417,7 @@ impl PhantomDevice {
             for k in 0..n {
                 let class = grid.padded_class(crate::reach::index_bits(cells[k]));
                 let reachable = if class == crate::reach::BOUNDARY {
-                    self.exact_reachable::<OFFSET>(offset, bx[k], by[k], bz[k])
+                    self.exact_reachable([bx[k], by[k], bz[k]])
                 } else {
                     class == crate::reach::INSIDE
                 };
@@ -425,8 +430,7 @@ impl PhantomDevice {
     /// on the yaw axis among them): the tests of [`Device::manipulability`] with the same roundings.
     #[cold]
     #[inline(never)]
-    fn exact_reachable<const OFFSET: bool>(&self, offset: [f64; 3], x: f64, y: f64, z: f64) -> bool {
-        let (x, y, z) = if OFFSET { (x + offset[0], y + offset[1], z + offset[2]) } else { (x, y, z) };
+    fn exact_reachable(&self, [x, y, z]: [f64; 3]) -> bool {
         let h = (x * x + z * z).sqrt();
         self.yaw_reachable(x, z) && self.planar_reachable(h, y)
     }
@@ -442,9 +446,13 @@ impl PhantomDevice {
             let Some((t3_lo, t3_hi)) = self.params.limits.theta3_range(t2) else {
                 continue;
             };
+            // `planar_forward(t2, t3)` with the sine and cosine of θ2 taken once per row.
+            let (l1, l2) = (self.params.l1, self.params.l2);
+            let (s2, c2) = t2.sin_cos();
             for j in 0..=steps {
                 let t3 = t3_lo + (t3_hi - t3_lo) * f64::from(j) / f64::from(steps);
-                let (h, y) = self.planar_forward(t2, t3);
+                let (s3, c3) = t3.sin_cos();
+                let (h, y) = (l1 * c2 + l2 * s3, l1 * s2 - l2 * c3);
                 h_lo = h_lo.min(h);
                 h_hi = h_hi.max(h);
                 y_lo = y_lo.min(y);
@@ -475,6 +483,60 @@ impl PhantomDevice {
         let (s2, c2) = theta2.sin_cos();
         let (s3, c3) = theta3.sin_cos();
         (l1 * c2 + l2 * s3, l1 * s2 - l2 * c3)
+    }
+}
+
+/// How the batch kernel turns its input coordinates into a kinematic-frame point: the same operations in the
+/// same order as the point-by-point path, so the same bits.
+pub(crate) trait Mapping: Copy {
+    /// Whether `map` is the identity (the kernel then reads its input directly).
+    const IDENTITY: bool = false;
+    fn map(&self, x: f64, y: f64, z: f64) -> [f64; 3];
+}
+
+/// Kinematic-frame input.
+#[derive(Clone, Copy)]
+pub(crate) struct Identity;
+
+impl Mapping for Identity {
+    const IDENTITY: bool = true;
+    #[inline(always)]
+    fn map(&self, x: f64, y: f64, z: f64) -> [f64; 3] {
+        [x, y, z]
+    }
+}
+
+/// User-frame input: `p + origin`, as [`crate::UserFrame::to_device`] computes it. (Not used with a zero
+/// origin for kinematic-frame input: adding +0 would turn −0 into +0 and change the yaw of points on the
+/// axis.)
+#[derive(Clone, Copy)]
+pub(crate) struct Offset(pub(crate) [f64; 3]);
+
+impl Mapping for Offset {
+    #[inline(always)]
+    fn map(&self, x: f64, y: f64, z: f64) -> [f64; 3] {
+        [x + self.0[0], y + self.0[1], z + self.0[2]]
+    }
+}
+
+/// A rigid motion into the user frame, then the user frame's offset: `(R·p + t) + origin`, each row summed as
+/// `((r0·x + r1·y) + r2·z) + t` (the μ_v loop's order).
+#[derive(Clone, Copy)]
+pub(crate) struct Moved {
+    pub(crate) rows: [[f64; 3]; 3],
+    pub(crate) translation: [f64; 3],
+    pub(crate) origin: [f64; 3],
+}
+
+impl Mapping for Moved {
+    #[inline(always)]
+    fn map(&self, x: f64, y: f64, z: f64) -> [f64; 3] {
+        let (r, t, o) = (&self.rows, &self.translation, &self.origin);
+        [
+            (r[0][0] * x + r[0][1] * y + r[0][2] * z + t[0]) + o[0],
+            (r[1][0] * x + r[1][1] * y + r[1][2] * z + t[1]) + o[1],
+            (r[2][0] * x + r[2][1] * y + r[2][2] * z + t[2]) + o[2],
+        ]
     }
 }
 
@@ -513,7 +575,7 @@ impl Sink for Sum {
 }
 
 /// Points per block of the batch kernel: its per-point scratch (a few kB) stays in L1.
-const BLOCK: usize = 128;
+const BLOCK: usize = 256;
 
 /// 2^52 + 0: the padded grid's index 0 (an outside corner) in the form of `PlanarReachGrid::padded_index`.
 const MAGIC: f64 = 4_503_599_627_370_496.0;
@@ -804,6 +866,30 @@ mod tests {
                 for i in 0..n {
                     let at = field.at(&Point::new(xs[i], ys[i], zs[i]));
                     assert!(mu[i].to_bits() == at.mu.to_bits() && ok[i] == at.reachable, "at point {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_direct_field_sum_is_the_point_by_point_sum_bit_for_bit() {
+        let (xs, ys, zs) = points();
+        for origin in [[0.0; 3], [0.0, 5.0, -60.0]] {
+            for index in ManipulabilityIndex::ALL {
+                let field = DirectField::new(std::sync::Arc::new(PhantomDevice::omni()), UserFrame::new(origin), index);
+                for range in [0..xs.len(), 1000..1001, 5..133, 150_000..151_000] {
+                    let (x, y, z) = (&xs[range.clone()], &ys[range.clone()], &zs[range.clone()]);
+                    let (mut sum, mut expected) = (0.0, 0.0);
+                    let count = field.sum_reachable(x, y, z, &mut sum);
+                    let mut expected_count = 0;
+                    for i in 0..x.len() {
+                        let at = field.at(&Point::new(x[i], y[i], z[i]));
+                        if at.reachable {
+                            expected += at.mu;
+                            expected_count += 1;
+                        }
+                    }
+                    assert_eq!((sum.to_bits(), count), (expected.to_bits(), expected_count), "{index} {range:?}");
                 }
             }
         }

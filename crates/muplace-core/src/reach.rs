@@ -105,27 +105,48 @@ fn trace_boundary(device: &PhantomDevice, spacing: f64, rows: (f64, usize, f64),
 
 /// Classifies the `UNKNOWN` entries of a `width × height` block by flood fill (4-neighbours, never through
 /// other entries), calling `exact(column, row)` once per connected set.
-fn flood_fill(class: &mut [u8], width: usize, height: usize, exact: &mut dyn FnMut(usize, usize) -> bool) {
-    let mut stack = Vec::new();
-    for start in 0..width * height {
-        if class[start] != UNKNOWN {
-            continue;
-        }
-        let value = if exact(start % width, start / width) { INSIDE } else { OUTSIDE };
-        class[start] = value;
-        stack.push(start);
-        while let Some(c) = stack.pop() {
-            let (i, j) = (c % width, c / width);
-            let neighbours = [
-                (i > 0).then(|| c - 1),
-                (i + 1 < width).then_some(c + 1),
-                (j > 0).then(|| c - width),
-                (j + 1 < height).then_some(c + width),
-            ];
-            for n in neighbours.into_iter().flatten() {
-                if class[n] == UNKNOWN {
-                    class[n] = value;
-                    stack.push(n);
+fn flood_fill(
+    class: &mut [u8],
+    width: usize,
+    height: usize,
+    stack: &mut Vec<(usize, usize)>,
+    exact: &mut dyn FnMut(usize, usize) -> bool,
+) {
+    // A block without a mark is one connected set: one test and a fill.
+    if class.iter().all(|c| *c == UNKNOWN) {
+        let value = if exact(0, 0) { INSIDE } else { OUTSIDE };
+        class.fill(value);
+        return;
+    }
+    // Row by row, so that no cell index is divided; the stack holds (column, row).
+    stack.clear();
+    for j0 in 0..height {
+        for i0 in 0..width {
+            if class[j0 * width + i0] != UNKNOWN {
+                continue;
+            }
+            let value = if exact(i0, j0) { INSIDE } else { OUTSIDE };
+            class[j0 * width + i0] = value;
+            stack.push((i0, j0));
+            while let Some((i, j)) = stack.pop() {
+                let mut visit = |i: usize, j: usize| {
+                    let c = &mut class[j * width + i];
+                    if *c == UNKNOWN {
+                        *c = value;
+                        stack.push((i, j));
+                    }
+                };
+                if i > 0 {
+                    visit(i - 1, j);
+                }
+                if i + 1 < width {
+                    visit(i + 1, j);
+                }
+                if j > 0 {
+                    visit(i, j - 1);
+                }
+                if j + 1 < height {
+                    visit(i, j + 1);
                 }
             }
         }
@@ -158,7 +179,8 @@ impl PlanarReachGrid {
                 }
             }
         });
-        flood_fill(&mut class, nh, ny, &mut |i, j| {
+        let mut stack = Vec::new();
+        flood_fill(&mut class, nh, ny, &mut stack, &mut |i, j| {
             let (h, y) = centre(i, j);
             device.planar_reachable_exact(h, y)
         });
@@ -175,16 +197,21 @@ impl PlanarReachGrid {
             count += word.count_ones();
         }
 
-        // Sub-cells of the boundary cells: the same curves at half a sub-cell's spacing, 3 × 3 sub-cells
-        // about each point (marks that fall in a homogeneous cell are not needed there and are dropped).
+        // Sub-cells of the boundary cells: the same curves sampled finer, 3 × 3 sub-cells about each point
+        // (marks that fall in a homogeneous cell are not needed there and are dropped).
         let mut fine = vec![UNKNOWN; count as usize * SUB * SUB];
-        let slot_of = |c: usize| {
-            let (word, bit) = (c / 64, c % 64);
-            (boundary_bits[word] >> bit & 1 == 1)
-                .then(|| (rank[word] + (boundary_bits[word] & ((1u64 << bit) - 1)).count_ones()) as usize)
-        };
+        // A dense slot table for the build only (the lookups use the rank structure).
+        let mut slots = vec![u32::MAX; nh * ny];
+        let mut next = 0;
+        for (c, _) in class.iter().enumerate().filter(|(_, v)| **v == BOUNDARY) {
+            slots[c] = next;
+            next += 1;
+        }
+        let slot_of = |c: usize| (slots[c] != u32::MAX).then(|| slots[c] as usize);
         let (fh, fy) = (nh * SUB, ny * SUB);
-        trace_boundary(device, 0.5 * FINE, (y0, fy, FINE), &mut |h, y| {
+        // Points at most a sub-cell apart: the curve between two stays within half a sub-cell of one of them,
+        // inside its 3 × 3 sub-cells and at least half a sub-cell away from every unmarked one.
+        trace_boundary(device, FINE, (y0, fy, FINE), &mut |h, y| {
             let i = (h / FINE).floor();
             let j = ((y - y0) / FINE).floor();
             if !(i >= -1.0 && j >= -1.0) {
@@ -207,7 +234,7 @@ impl PlanarReachGrid {
             let slot = sub.len();
             let block = &mut fine[slot * SUB * SUB..(slot + 1) * SUB * SUB];
             let (ci, cj) = (c % nh, c / nh);
-            flood_fill(block, SUB, SUB, &mut |si, sj| {
+            flood_fill(block, SUB, SUB, &mut stack, &mut |si, sj| {
                 let h = ((ci * SUB + si) as f64 + 0.5) * FINE;
                 let y = y0 + ((cj * SUB + sj) as f64 + 0.5) * FINE;
                 device.planar_reachable_exact(h, y)

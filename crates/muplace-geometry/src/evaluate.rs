@@ -67,8 +67,9 @@ const BLOCK: usize = 128;
 /// Sum `(Σ μ over reachable, reachable count)` over samples `range` of `sampled` placed by `placement`.
 ///
 /// Each sample is mapped as `R·p + t` with the rotation matrix's rows (the same products in the same order for
-/// every sample), the field is asked a block at a time ([`ManipulabilityField::at_batch`]), and the block's
-/// values are added in sample order: the sum is the one of the point-by-point loop, bit for bit.
+/// every sample) and the reachable μ are added in sample order: the sum of the point-by-point loop, bit for
+/// bit. Without bands the field does it all in one call ([`ManipulabilityField::sum_reachable_moved`], fused
+/// into the PHANToM kernel); with bands it is asked a block at a time ([`ManipulabilityField::at_batch`]).
 #[inline]
 fn chunk_sum(
     sampled: &SampledWorkspace,
@@ -81,7 +82,13 @@ fn chunk_sum(
     let m = r.matrix();
     let t = placement.position;
     let (xs, ys, zs) = (&sampled.xs[range.clone()], &sampled.ys[range.clone()], &sampled.zs[range]);
-    let (mut sum, mut reachable) = (0.0, 0u64);
+    let mut sum = 0.0;
+    if options.bands == 0 {
+        let rows = [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]);
+        let reachable = field.sum_reachable_moved(&rows, [t.x, t.y, t.z], xs, ys, zs, &mut sum);
+        return (sum, reachable);
+    }
+    let mut reachable = 0u64;
     let (mut px, mut py, mut pz) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
     let (mut mu, mut ok) = ([0.0; BLOCK], [false; BLOCK]);
     for ((bx, by), bz) in xs.chunks(BLOCK).zip(ys.chunks(BLOCK)).zip(zs.chunks(BLOCK)) {
@@ -95,17 +102,11 @@ fn chunk_sum(
             pz[k] = m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t.z;
         }
         field.at_batch(px, py, pz, mu, ok);
-        // Reachable μ are finite and ≥ 0, so adding +0.0 for the others leaves the sum's bits unchanged.
-        if options.bands == 0 {
-            for k in 0..n {
-                sum += if ok[k] { mu[k] } else { 0.0 };
-                reachable += u64::from(ok[k]);
-            }
-        } else {
-            for k in 0..n {
-                sum += if ok[k] { options.banded(mu[k]) } else { 0.0 };
-                reachable += u64::from(ok[k]);
-            }
+        // Reachable μ are finite and ≥ 0 and the sum starts at +0, so adding +0.0 for the unreachable points
+        // leaves the sum's bits as skipping them would.
+        for k in 0..n {
+            sum += if ok[k] { options.banded(mu[k]) } else { 0.0 };
+            reachable += u64::from(ok[k]);
         }
     }
     (sum, reachable)
@@ -199,6 +200,9 @@ pub struct Evaluation {
 }
 
 /// Per-sample μ (banded as the options say) and reachability at `placement`, in sample order.
+///
+/// Each sample is placed by [`Placement::apply`] and the field is asked a block at a time
+/// ([`ManipulabilityField::at_batch`]): the values of the point-by-point calls, bit for bit.
 #[must_use]
 pub fn sample_values(
     sampled: &SampledWorkspace,
@@ -206,14 +210,24 @@ pub fn sample_values(
     placement: &Placement,
     options: &EvaluationOptions,
 ) -> Vec<(f64, bool)> {
-    (0..sampled.len())
-        .into_par_iter()
-        .with_min_len(CHUNK)
-        .map(|i| {
-            let at = field.at(&placement.apply(&sampled.relative(i)));
-            (if at.mu.is_finite() { options.banded(at.mu) } else { f64::NAN }, at.reachable)
-        })
-        .collect()
+    let mut values = vec![(0.0, false); sampled.len()];
+    values.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+        let (mut px, mut py, mut pz) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+        let (mut mu, mut ok) = ([0.0; BLOCK], [false; BLOCK]);
+        for (b, out) in out.chunks_mut(BLOCK).enumerate() {
+            let start = c * CHUNK + b * BLOCK;
+            let n = out.len();
+            for k in 0..n {
+                let p = placement.apply(&sampled.relative(start + k));
+                (px[k], py[k], pz[k]) = (p.x, p.y, p.z);
+            }
+            field.at_batch(&px[..n], &py[..n], &pz[..n], &mut mu[..n], &mut ok[..n]);
+            for k in 0..n {
+                out[k] = (if mu[k].is_finite() { options.banded(mu[k]) } else { f64::NAN }, ok[k]);
+            }
+        }
+    });
+    values
 }
 
 fn nearest_rank(values: &mut [f64], q: f64) -> f64 {
@@ -305,5 +319,140 @@ pub fn evaluate(
         mu_p50,
         parts,
         histogram: Histogram { edges, volume_fraction },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use muplace_core::{DirectField, ManipulabilityMap, PhantomDevice, Point, UserFrame};
+    use nalgebra::{UnitQuaternion, Vector3};
+
+    use super::*;
+    use crate::{EffectiveWorkspace, Mode, Part, Shape};
+
+    /// The point-by-point μ_v sum that `chunk_sum` replaced: the definition the fast paths must match bit for bit.
+    fn reference(
+        sampled: &SampledWorkspace,
+        field: &dyn ManipulabilityField,
+        placement: &Placement,
+        options: &EvaluationOptions,
+    ) -> Score {
+        let m = *placement.rotation.to_rotation_matrix().matrix();
+        let t = placement.position;
+        let n = sampled.len();
+        let mut partial = Vec::new();
+        for c in 0..n.div_ceil(CHUNK) {
+            let (mut sum, mut reachable) = (0.0, 0u64);
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let (x, y, z) = (sampled.xs[i], sampled.ys[i], sampled.zs[i]);
+                let p = Point::new(
+                    m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z + t.x,
+                    m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z + t.y,
+                    m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z + t.z,
+                );
+                let at = field.at(&p);
+                if at.reachable {
+                    sum += options.banded(at.mu);
+                    reachable += 1;
+                }
+            }
+            partial.push((sum, reachable));
+        }
+        let (sum, reachable) = partial.iter().fold((0.0, 0u64), |(s, r), (a, b)| (s + a, r + b));
+        let denominator = match options.unreachable {
+            Unreachable::Zero => n as u64,
+            Unreachable::Exclude => reachable,
+        };
+        Score {
+            mu_v: if denominator == 0 { 0.0 } else { sum / denominator as f64 },
+            reachable_fraction: reachable as f64 / n as f64,
+        }
+    }
+
+    #[test]
+    fn sample_values_are_the_point_by_point_values() {
+        let identity = UnitQuaternion::identity();
+        let ball = EffectiveWorkspace::new(vec![Part::new(
+            "ew",
+            Shape::sphere(60.0).unwrap_or_else(|e| unreachable!("{e}")),
+            [0.0; 3],
+            identity,
+            Mode::Add,
+        )])
+        .unwrap_or_else(|e| unreachable!("{e}"));
+        let sampled = SampledWorkspace::sample(&ball, 1.5).unwrap_or_else(|e| unreachable!("{e}"));
+        let field = DirectField::new(
+            Arc::new(PhantomDevice::omni()),
+            UserFrame::new([0.0, 5.0, -60.0]),
+            muplace_core::ManipulabilityIndex::InverseCondition,
+        );
+        let placement =
+            Placement::new([10.0, 80.0, 200.0], UnitQuaternion::from_scaled_axis(Vector3::new(0.2, 0.5, -0.3)));
+        for bands in [0, 7] {
+            let options = EvaluationOptions { unreachable: Unreachable::Zero, bands };
+            let values = sample_values(&sampled, &field, &placement, &options);
+            assert_eq!(values.len(), sampled.len());
+            for (i, (mu, reachable)) in values.iter().enumerate() {
+                let at = field.at(&placement.apply(&sampled.relative(i)));
+                let expected = if at.mu.is_finite() { options.banded(at.mu) } else { f64::NAN };
+                assert!(mu.to_bits() == expected.to_bits() && *reachable == at.reachable, "sample {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn score_is_the_point_by_point_sum_bit_for_bit() {
+        fn ok<T>(r: Result<T, crate::GeometryError>) -> T {
+            r.unwrap_or_else(|e| unreachable!("{e}"))
+        }
+        let identity = UnitQuaternion::identity();
+        let cube = ok(EffectiveWorkspace::new(vec![Part::new(
+            "ew",
+            ok(Shape::cuboid([100.0; 3])),
+            [0.0; 3],
+            identity,
+            Mode::Add,
+        )]));
+        let ball = ok(EffectiveWorkspace::new(vec![Part::new(
+            "ew",
+            ok(Shape::sphere(40.0)),
+            [3.0, 1.0, 0.0],
+            identity,
+            Mode::Add,
+        )]));
+        let samplings = [ok(SampledWorkspace::sample(&cube, 3.0)), ok(SampledWorkspace::sample(&ball, 1.7))];
+        let omni = Arc::new(PhantomDevice::omni());
+        let frame = UserFrame::new([0.0, 5.0, -60.0]);
+        let index = muplace_core::ManipulabilityIndex::InverseCondition;
+        let map =
+            ManipulabilityMap::build(omni.clone(), frame, index, 2.0, false).unwrap_or_else(|e| unreachable!("{e}"));
+        let direct = DirectField::new(omni.clone(), UserFrame::default(), index);
+        let shifted = DirectField::new(PhantomDevice::omni(), frame, muplace_core::ManipulabilityIndex::Yoshikawa);
+        let fields: [&dyn ManipulabilityField; 3] = [&direct, &shifted, &map];
+        let placements = [
+            Placement::new([-10.0, 94.0, 151.0], identity),
+            Placement::new([0.0, 0.0, 150.0], UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.7, 1.1))),
+            Placement::new([40.0, 160.0, 120.0], UnitQuaternion::from_scaled_axis(Vector3::new(2.0, 0.1, -0.4))),
+            Placement::new([0.0, 0.0, 0.0], identity),
+        ];
+        for sampled in &samplings {
+            for field in fields {
+                for placement in &placements {
+                    for unreachable in [Unreachable::Zero, Unreachable::Exclude] {
+                        for bands in [0, 5] {
+                            let options = EvaluationOptions { unreachable, bands };
+                            let (fast, slow) = (
+                                score(sampled, field, placement, &options),
+                                reference(sampled, field, placement, &options),
+                            );
+                            assert_eq!(fast.mu_v.to_bits(), slow.mu_v.to_bits(), "{placement:?} {options:?}");
+                            assert_eq!(fast.reachable_fraction.to_bits(), slow.reachable_fraction.to_bits());
+                        }
+                    }
+                }
+            }
+        }
     }
 }

@@ -29,14 +29,14 @@ impl MeshSolid {
     /// // A tetrahedron.
     /// let v = vec![[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]];
     /// let t = vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
-    /// let solid = MeshSolid::new(v, t, "tetra.stl".as_ref())?;
+    /// let solid = MeshSolid::new(&v, &t, "tetra.stl".as_ref())?;
     /// assert!((solid.volume() - 1000.0 / 6.0).abs() < 1e-9);
     /// # Ok::<(), muplace_geometry::GeometryError>(())
     /// ```
     ///
     /// # Errors
     /// [`GeometryError::MeshNotClosed`] naming the failed check, [`GeometryError::MeshFormat`] for bad numbers.
-    pub fn new(vertices: Vec<[f64; 3]>, triangles: Vec<[usize; 3]>, path: &Path) -> Result<Self, GeometryError> {
+    pub fn new(vertices: &[[f64; 3]], triangles: &[[usize; 3]], path: &Path) -> Result<Self, GeometryError> {
         let not_closed = |check: String| GeometryError::MeshNotClosed { path: path.to_path_buf(), check };
         if let Some(v) = vertices.iter().find(|v| v.iter().any(|c| !c.is_finite())) {
             return Err(GeometryError::MeshFormat {
@@ -97,7 +97,7 @@ impl MeshSolid {
             }
         }
         if let Some((a, b)) = first_self_intersection(&unique, &faces) {
-            let show = |t: [u32; 3]| t.map(|i| at(i));
+            let show = |t: [u32; 3]| t.map(at);
             return Err(not_closed(format!(
                 "it intersects itself: the triangles {:?} and {:?}, which share no vertex, cross or touch",
                 show(a),
@@ -209,7 +209,7 @@ pub fn load_mesh(path: &Path, scale: f64) -> Result<MeshSolid, GeometryError> {
             )));
         }
     };
-    MeshSolid::new(vertices, triangles, &PathBuf::from(path))
+    MeshSolid::new(&vertices, &triangles, &PathBuf::from(path))
 }
 
 /// The first pair of triangles that share no vertex yet intersect, by sweep and prune along X over their

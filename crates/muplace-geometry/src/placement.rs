@@ -35,7 +35,14 @@ pub fn rotation_from_turns(turns: &[Turn]) -> Result<UnitQuaternion<f64>, Geomet
         if let Some(bad) = turn.axis.iter().find(|a| !a.is_finite()) {
             return Err(GeometryError::NotFinite { key: "axis", value: *bad });
         }
-        let axis = Unit::try_new(Vector::from(turn.axis), 1e-12).ok_or(GeometryError::ZeroAxis)?;
+        // Scaled by its largest entry first: the norm of an axis like [1e308, 1e308, 0] overflows, and
+        // normalising by it would give the zero vector (and a quaternion that is not a rotation).
+        let axis = Vector::from(turn.axis);
+        let largest = axis.amax();
+        if largest == 0.0 {
+            return Err(GeometryError::ZeroAxis);
+        }
+        let axis = Unit::try_new(axis / largest, 1e-12).ok_or(GeometryError::ZeroAxis)?;
         rotation = UnitQuaternion::from_axis_angle(&axis, turn.deg.to_radians()) * rotation;
     }
     Ok(rotation)

@@ -34,7 +34,7 @@ pub enum Shape {
         angle: f64,
     },
     /// A closed triangle mesh.
-    Mesh(MeshSolid),
+    Mesh(Box<MeshSolid>),
     /// The points within a radius of recorded positions (a motion recording), in the frame they were recorded in.
     Trajectory(Box<TrajectorySolid>),
 }

@@ -205,6 +205,8 @@ struct MostReachable {
 }
 
 impl MostReachable {
+    // Equal fractions are common (whole samples): ties are broken by the objective, exactly.
+    #[allow(clippy::float_cmp)]
     fn offer(&mut self, s: &Score, objective: f64, placement: &Placement) {
         if s.reachable_fraction > self.fraction || (s.reachable_fraction == self.fraction && objective > self.objective)
         {
@@ -307,6 +309,8 @@ impl Search<'_, '_> {
 /// # Errors
 /// [`OptimError`] when the problem is malformed (bounds reversed, nothing free, a budget smaller than one
 /// generation).
+// The three stages read best in sequence, each a few lines on the shared `Search`.
+#[allow(clippy::too_many_lines)]
 pub fn optimise_placement(
     problem: &PlacementProblem<'_>,
     mut observer: impl FnMut(&GenerationRecord) -> ControlFlow<()>,
@@ -443,14 +447,12 @@ pub fn optimise_placement(
     let mut placement = search.decoder.decode(&best_x);
     let mut final_score = score(problem.fine, problem.field, &placement, &problem.options);
     let mut feasible = search.judge.violation(&final_score, &placement) <= 0.0;
-    if !feasible {
-        if let Some(candidate) = most_reachable.placement {
-            let s = score(problem.fine, problem.field, &candidate, &problem.options);
-            if s.reachable_fraction > final_score.reachable_fraction {
-                placement = candidate;
-                final_score = s;
-                feasible = search.judge.violation(&final_score, &placement) <= 0.0;
-            }
+    if !feasible && let Some(candidate) = most_reachable.placement {
+        let s = score(problem.fine, problem.field, &candidate, &problem.options);
+        if s.reachable_fraction > final_score.reachable_fraction {
+            placement = candidate;
+            final_score = s;
+            feasible = search.judge.violation(&final_score, &placement) <= 0.0;
         }
     }
     let interrupted = search.interrupted();

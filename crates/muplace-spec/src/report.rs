@@ -1,5 +1,7 @@
 //! The result objects of SPEC §6, serialised exactly as `--json` prints them.
 
+use std::fmt::Write as _;
+
 use muplace_geometry::{Evaluation, Placement};
 use serde::{Deserialize, Serialize};
 
@@ -34,12 +36,13 @@ impl PlacementReport {
         let norm = (x * x + y * y + z * z).sqrt();
         let mut out = format!("[placement]\nposition = [{px:.3}, {py:.3}, {pz:.3}]\n");
         if norm > 1e-12 && angle.abs() > 1e-9 {
-            out.push_str(&format!(
-                "rotate = [{{ axis = [{:.6}, {:.6}, {:.6}], deg = {angle:.4} }}]\n",
+            let _ = writeln!(
+                out,
+                "rotate = [{{ axis = [{:.6}, {:.6}, {:.6}], deg = {angle:.4} }}]",
                 x / norm,
                 y / norm,
                 z / norm
-            ));
+            );
         }
         out
     }

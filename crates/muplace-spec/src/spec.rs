@@ -267,6 +267,8 @@ impl Reader<'_> {
         Ok((Arc::new(device), UserFrame::new(origin)))
     }
 
+    // One arm per shape keeps each shape's keys and checks together.
+    #[allow(clippy::too_many_lines)]
     fn part(&self, index: usize, raw: &S<RawPart>) -> Result<Part, SpecError> {
         let key = format!("part[{index}]");
         let p = raw.get_ref();
@@ -285,18 +287,19 @@ impl Reader<'_> {
         ];
         let (needs, optional) = (shape.needs(), shape.optional());
         for (k, s) in &all {
-            if let Some(s) = s {
-                if !needs.contains(k) && !optional.contains(k) {
-                    return Err(self.invalid(
-                        s.clone(),
-                        format!("{key}.{k}"),
-                        format!(
-                            "`{k}` does not apply to shape = \"{}\", which takes {}",
-                            shape.name(),
-                            needs.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
-                        ),
-                    ));
-                }
+            if let Some(s) = s
+                && !needs.contains(k)
+                && !optional.contains(k)
+            {
+                return Err(self.invalid(
+                    s.clone(),
+                    format!("{key}.{k}"),
+                    format!(
+                        "`{k}` does not apply to shape = \"{}\", which takes {}",
+                        shape.name(),
+                        needs.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+                    ),
+                ));
             }
         }
         for need in needs {
@@ -370,7 +373,7 @@ impl Reader<'_> {
                     if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { self.base.join(&path) };
                 let mesh = load_mesh(&resolved, scale)
                     .map_err(|e| self.invalid(path_span, format!("{key}.path"), e.to_string()))?;
-                Shape::Mesh(mesh)
+                Shape::Mesh(Box::new(mesh))
             }
             RawShape::Trajectory => self.trajectory(&key, raw)?,
         };

@@ -17,6 +17,7 @@
 //! (`muplace sweep`) and Python (`muplace.sweep`) both expand a sweep here and run each case with
 //! [`SweepCase::run`], so they produce the same rows: the same case gives a bit-identical μ_v.
 
+use std::fmt::Write as _;
 use std::ops::{ControlFlow, Range};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -354,7 +355,7 @@ fn parse_key(raw: &str) -> Result<KeyPath, String> {
             }
         }
     }
-    if segments.iter().any(|s| *s == Segment::Index(0)) {
+    if segments.contains(&Segment::Index(0)) {
         return Err(bad("indices start at 1 (`part[1]` is the first part)"));
     }
     if !matches!(segments.first(), Some(Segment::Key(_))) {
@@ -369,7 +370,9 @@ fn parse_key(raw: &str) -> Result<KeyPath, String> {
                 }
                 name.push_str(k);
             }
-            Segment::Index(i) => name.push_str(&format!("[{i}]")),
+            Segment::Index(i) => {
+                let _ = write!(name, "[{i}]");
+            }
         }
     }
     Ok(KeyPath { name, segments })
@@ -567,7 +570,8 @@ fn range_values(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
     match (steps, step) {
         (Some(_), Some(_)) => Err("give either `steps` (how many values) or `step`, not both".to_owned()),
         (Some(n), None) => {
-            let Some(n) = n.as_integer().filter(|n| (1..=MAX_CASES as i64).contains(n)) else {
+            let Some(n) = n.as_integer().and_then(|n| usize::try_from(n).ok()).filter(|n| (1..=MAX_CASES).contains(n))
+            else {
                 return Err(format!("`steps` is how many values, a whole number in [1, {MAX_CASES}]"));
             };
             if n == 1 {
@@ -691,6 +695,7 @@ impl Sweep {
     ///
     /// # Errors
     /// A located [`SpecError`] for a fault of the sweep file, of the base spec file, or of any case's spec.
+    #[allow(clippy::too_many_lines)] // one pass over the file's five parts, each short
     pub fn from_toml(text: &str, file: &str, base_dir: &Path) -> Result<Self, SpecError> {
         let reader = Reader { file, text, source: Arc::from(text) };
         let doc: toml::Table = toml::from_str(text).map_err(|e| reader.syntax(&e))?;
@@ -729,7 +734,11 @@ impl Sweep {
                     ("run", toml::Value::String(s)) => {
                         run = s.parse().map_err(|m: String| reader.invalid(at("run"), "sweep.run", m))?;
                     }
-                    ("budget", toml::Value::Integer(b)) if (1..=MAX_BUDGET as i64).contains(b) => budget = *b as u64,
+                    ("budget", toml::Value::Integer(b))
+                        if u64::try_from(*b).is_ok_and(|b| (1..=MAX_BUDGET).contains(&b)) =>
+                    {
+                        budget = u64::try_from(*b).unwrap_or(DEFAULT_SWEEP_BUDGET);
+                    }
                     ("budget", _) => {
                         return Err(reader.invalid(
                             at("budget"),
@@ -791,7 +800,7 @@ impl Sweep {
         let mut axes: Vec<Axis> = Vec::new();
         if let Some(value) = doc.get("axes") {
             let (toml::Value::Table(table), Some(DeValue::Table(de_axes))) =
-                (value, de_table("axes").map(|v| v.get_ref()))
+                (value, de_table("axes").map(Spanned::get_ref))
             else {
                 return Err(reader.invalid(span_of("axes"), "axes", "must be a table of keys and their values"));
             };
@@ -815,7 +824,7 @@ impl Sweep {
         let mut explicit: Vec<Vec<(Assignment, toml::Value)>> = Vec::new();
         if let Some(value) = doc.get("case") {
             let (toml::Value::Array(list), Some(DeValue::Array(de_list))) =
-                (value, de_table("case").map(|v| v.get_ref()))
+                (value, de_table("case").map(Spanned::get_ref))
             else {
                 return Err(reader.invalid(span_of("case"), "case", "must be an array of tables: [[case]]"));
             };
@@ -961,7 +970,7 @@ fn build_case<'a>(
     {
         let optimise = t.entry("optimise").or_insert_with(|| toml::Value::Table(toml::Table::new()));
         if let toml::Value::Table(o) = optimise {
-            o.entry("budget").or_insert(toml::Value::Integer(budget as i64));
+            o.entry("budget").or_insert(toml::Value::Integer(i64::try_from(budget).unwrap_or(i64::MAX)));
         }
     }
     toml::to_string(&root).map_err(|e| (chosen[0].0, format!("the case has no TOML form: {e}")))
@@ -1009,7 +1018,7 @@ position = [0.0, 100.0, 150.0]
 
     #[test]
     fn keys_parse_to_canonical_paths() {
-        let name = |k: &str| parse_key(k).map(|p| p.name).unwrap_or_else(|e| e);
+        let name = |k: &str| parse_key(k).map_or_else(|e| e, |p| p.name);
         assert_eq!(name("device.l1"), "device.l1");
         assert_eq!(name("l1"), "device.l1");
         assert_eq!(name("seed"), "optimise.seed");
@@ -1027,9 +1036,7 @@ position = [0.0, 100.0, 150.0]
         let vals = |t: &str| {
             let table: toml::Table = toml::from_str(&format!("r = {t}")).unwrap_or_default();
             let r = table.get("r").and_then(toml::Value::as_table).cloned().unwrap_or_default();
-            range_values(&r)
-                .map(|v| v.iter().map(ToString::to_string).collect::<Vec<_>>().join(" "))
-                .unwrap_or_else(|e| e)
+            range_values(&r).map_or_else(|e| e, |v| v.iter().map(ToString::to_string).collect::<Vec<_>>().join(" "))
         };
         assert_eq!(vals("{ from = 90.3, to = 167.7, steps = 5 }"), "90.3 109.65 129.0 148.35 167.7");
         assert_eq!(vals("{ from = 0, to = 3 }"), "0 1 2 3");
@@ -1059,7 +1066,7 @@ position = [0.0, 100.0, 150.0]
         assert_eq!(values[5], [Cell::Float(120.0), Cell::Int(2)]);
         // Each case is a complete spec with its values set and the sweep's budget.
         let spec = s.cases[4].spec().unwrap_or_else(|e| unreachable!("{e}"));
-        assert_eq!(spec.device.params().l1, 120.0);
+        assert_eq!(spec.device.params().l1.to_bits(), 120f64.to_bits());
         assert_eq!(spec.optimise.seed, 1);
         assert_eq!(spec.optimise.budget, Some(DEFAULT_SWEEP_BUDGET));
         // Ids are distinct and stable.
@@ -1079,7 +1086,7 @@ position = [0.0, 100.0, 150.0]
         let names: Vec<&str> = s.value_columns.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["device.l2", "part[2].radius"]);
         let spec = s.cases[3].spec().unwrap_or_else(|e| unreachable!("{e}"));
-        assert_eq!(spec.device.params().l2, 140.0);
+        assert_eq!(spec.device.params().l2.to_bits(), 140f64.to_bits());
         assert_eq!(spec.optimise.budget, None, "evaluate sweeps set no budget");
         let s = ok("[axes]\nseed = [0, 1]\n[[case]]\nl1 = 110.0\n[[case]]\n\"part[1].size\" = [30.0, 30.0, 30.0]\n");
         assert_eq!(s.cases.len(), 4);

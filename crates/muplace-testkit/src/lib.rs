@@ -4,7 +4,7 @@
 //! crate as oracles: the Omni's FK, IK, limits and closed-form singular values, and a brute-force μ_v.
 //! Deliberately plain (scalar loops, degrees, no shared code with the library) so that a bug in the library
 //! cannot hide in its own oracle.
-#![allow(missing_docs, clippy::missing_panics_doc)]
+#![allow(missing_docs, clippy::missing_panics_doc, clippy::must_use_candidate, clippy::manual_midpoint)]
 
 /// The Omni's link lengths and limits from SPEC §1.
 pub const L1: f64 = 129.0;

@@ -13,7 +13,7 @@ fn joints_inside(margin: f64) -> impl Strategy<Value = [f64; 3]> {
         let (lo, hi) = oracle::theta3_range(t2)?;
         // Keep the θ3 margin also against the neighbouring θ2 values, since the limits slope.
         let (lo, hi) = (lo + 2.0 * margin, hi - 2.0 * margin);
-        (lo < hi).then(|| [t1, t2, lo + c * (hi - lo)])
+        (lo < hi).then_some([t1, t2, lo + c * (hi - lo)])
     })
 }
 

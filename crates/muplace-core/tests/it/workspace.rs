@@ -68,7 +68,7 @@ fn planar_map_error_is_small_away_from_the_boundary() {
         for j in 0..300 {
             let p = [0.0, -150.0 + 1.37 * f64::from(j), 1.0 + 0.91 * f64::from(i)];
             let reach = (p[1] * p[1] + p[2] * p[2]).sqrt();
-            if reach > oracle::L1 + oracle::L2 - 2.0 || reach < (oracle::L2 - oracle::L1) + 2.0 {
+            if !((oracle::L2 - oracle::L1) + 2.0..=oracle::L1 + oracle::L2 - 2.0).contains(&reach) {
                 continue;
             }
             let looked_up = map.lookup(&Point::from(p));

@@ -1,6 +1,9 @@
 //! Integration tests of muplace-geometry against closed-form volumes and a brute-force μ_v written in
 //! muplace-testkit with its own inside tests and inverse kinematics.
+// Tests compare floats exactly where bit-identical results are the claim, and keep helpers terse.
+#![allow(clippy::float_cmp, clippy::must_use_candidate, clippy::type_complexity, clippy::map_unwrap_or)]
 
+mod fuzz_regressions;
 mod invariance;
 mod meshes;
 mod mu_v;

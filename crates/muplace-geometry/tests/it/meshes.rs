@@ -96,7 +96,9 @@ fn closed_meshes_in_every_format_are_solids() {
 fn inside_out_meshes_are_turned_around() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
     let (v, mut t) = uv_sphere(10.0, 8, 16);
-    t.iter_mut().for_each(|tri| tri.swap(1, 2));
+    for tri in &mut t {
+        tri.swap(1, 2);
+    }
     let path = dir.path().join("inverted.obj");
     write_obj(&path, &v, &t);
     let solid = load_mesh(&path, 1.0).unwrap_or_else(|e| unreachable!("{e}"));

@@ -1,0 +1,537 @@
+#!/usr/bin/env python3
+"""muplace against independent Python baselines, on the same inputs, in one process (issue #7).
+
+    python3 benches/compare.py --write docs/performance.md      # everything, and regenerate the document
+    python3 benches/compare.py --quick                          # a shorter run, printed only
+
+What it measures (ratios are the claims; absolute times depend on the machine and its load):
+
+1. μ + reachability per point on the same 1 000 000 points (the paper's 100 mm cube at 1 mm, placed as case A2):
+   a vectorised numpy closed form written here (independent code: SPEC §1 inverse kinematics and limits, the
+   singular values from the quadratic they solve), the Python binding (``Device.manipulability``), the Rust
+   batch kernel (criterion's ``point_cube_a2`` group, when the benches have run), and the CLI
+   (``muplace evaluate --resolution 1``, the whole command: sampling, μ_v, report). The μ_v of every path is
+   printed: they must agree.
+2. The placement search on the cube and on the shoulder, full 6 DoF: scipy's ``differential_evolution`` on the
+   same objective as the Rust optimiser (μ_v with unreachable = 0, minus the near-hard penalty
+   ``0.05 + 2·(1 − reachable_fraction)`` when the EW is not wholly reachable), over the same six variables (CG
+   position in the device's RW bounding box, rotation vector in [−π, π]³) — each DE evaluation calls the
+   binding's ``Spec.evaluate`` at the spec's resolution — against ``muplace optimise`` (CLI and binding).
+3. Peak memory (peak RSS of each CLI run; the in-process steps' peak RSS, reset before each step) and the
+   machine's description.
+4. The per-stage costs and the scaling tables, from criterion's estimates (``scripts/bench-quick.sh`` runs the
+   benches first unless ``--no-criterion``).
+
+Python: the interpreter running this script is used when it has numpy, scipy and muplace; otherwise the script
+builds ``.venv-bench`` (numpy, scipy, maturin), builds the wheel from the sources into ``target/bench-wheels``,
+installs it and re-runs itself there (``--python PY`` picks another interpreter that has them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+VENV = ROOT / ".venv-bench"
+CLI = ROOT / "target" / "release" / "muplace"
+
+CUBE = '[[part]]\nname = "cube"\nshape = "box"\nsize = [100.0, 100.0, 100.0]\n'
+A2 = (-10.0, 94.0, 151.0)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Bootstrap: a Python with numpy, scipy and the muplace wheel built from these sources.
+
+
+def have_modules() -> bool:
+    try:
+        import muplace  # noqa: F401
+        import numpy  # noqa: F401
+        import scipy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run_quiet(cmd: list[str], **kw) -> None:
+    done = subprocess.run(cmd, capture_output=True, text=True, **kw)
+    if done.returncode != 0:
+        sys.stderr.write(done.stdout + done.stderr)
+        raise SystemExit(f"compare.py: failed: {' '.join(map(str, cmd))}")
+
+
+def bootstrap(argv: list[str]) -> None:
+    """Create .venv-bench with numpy, scipy and the wheel, then re-run this script with its python."""
+    py = VENV / "bin" / "python"
+    if not py.exists():
+        print("compare.py: creating .venv-bench (numpy, scipy, maturin)", file=sys.stderr)
+        run_quiet([sys.executable, "-m", "venv", str(VENV)])
+        run_quiet([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check", "maturin>=1.16,<2", "numpy", "scipy"])
+    wheels = ROOT / "target" / "bench-wheels"
+    print("compare.py: building the wheel (maturin, release) into target/bench-wheels", file=sys.stderr)
+    shutil.rmtree(wheels, ignore_errors=True)
+    run_quiet([str(VENV / "bin" / "maturin"), "build", "--release", "--locked", "-o", str(wheels), "-i", str(py)], cwd=ROOT)
+    wheel = next(wheels.glob("muplace-*.whl"))
+    run_quiet([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check", "--no-deps", "--force-reinstall", str(wheel)])
+    os.execv(str(py), [str(py), str(Path(__file__).resolve()), *argv, "--no-bootstrap"])
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Measuring: wall time (best of a few runs) and peak memory.
+
+
+def reset_peak_rss() -> None:
+    """Reset this process's peak RSS (Linux: writing 5 to clear_refs resets VmHWM)."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
+def peak_rss_mib() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def timed(fn, repeat: int = 3):
+    """(result, best seconds, peak RSS MiB of the process during the runs)."""
+    reset_peak_rss()
+    best, result = float("inf"), None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        result = fn()
+        best = min(best, time.perf_counter() - t)
+    return result, best, peak_rss_mib()
+
+
+def run_cli(args: list[str], repeat: int = 3):
+    """(parsed JSON, best wall seconds, peak RSS MiB) of `muplace ARGS`, each run a child process."""
+    best, out, peak = float("inf"), None, 0.0
+    for _ in range(repeat):
+        t = time.perf_counter()
+        proc = subprocess.Popen([str(CLI), *args], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=ROOT)
+        stdout = proc.stdout.read()
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        if status != 0:
+            raise SystemExit(f"compare.py: muplace {' '.join(args)} failed ({status})")
+        best = min(best, wall)
+        peak = max(peak, usage.ru_maxrss / 1024)
+        out = json.loads(stdout)
+    return out, best, peak
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The independent numpy closed form (SPEC §1), written from the spec, not from the Rust code.
+
+L1, L2 = 129.0, 133.0
+THETA1 = (-50.0, 55.0)
+T2 = [0, 15, 30, 40, 50, 60, 80, 90, 105]
+T3_MIN = [-20, -15, -9, 0, 10, 20, 40, 50, 60]
+T3_MAX = [65, 90, 105, 110, 112, 113, 114, 114, 110]
+
+
+def numpy_mu_reachable(np, p):
+    """Inverse condition σmin/σmax and reachability at points p (N, 3), kinematic frame, mm.
+
+    σ of ∂(x,y,z)/∂θ: H, and the two singular values of the planar block, whose squares are the roots of
+    s⁴ − (l1² + l2²)s² + (l1·l2·cos(θ2 − θ3))² = 0; cos(θ2 − θ3) follows from L² by the law of cosines.
+    """
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    h = np.hypot(x, z)
+    l_sq = h * h + y * y
+    l = np.sqrt(l_sq)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sin_d = (l_sq - L1 * L1 - L2 * L2) / (2 * L1 * L2)
+        det = L1 * L2 * np.sqrt(np.clip(1 - sin_d * sin_d, 0, None))
+        s = L1 * L1 + L2 * L2
+        disc = np.sqrt(np.clip(s * s - 4 * det * det, 0, None))
+        big = np.sqrt((s + disc) / 2)
+        small = np.sqrt(np.clip((s - disc) / 2, 0, None))
+        sv = np.stack([h, big, small])
+        mu = sv.min(axis=0) / sv.max(axis=0)
+        # Inverse kinematics and the limits (SPEC §1, sign fixed).
+        c = (l_sq + L1 * L1 - L2 * L2) / (2 * L1 * l)
+        ok = (np.abs(c) <= 1) & (l > 0) & (np.abs(sin_d) <= 1)
+        t1 = np.degrees(np.arctan2(x, z))
+        t2r = np.arctan2(y, h) + np.arccos(np.clip(c, -1, 1))
+        t3r = np.arctan2(h - L1 * np.cos(t2r), L1 * np.sin(t2r) - y)
+        t2, t3 = np.degrees(t2r), np.degrees(t3r)
+        lo, hi = np.interp(t2, T2, T3_MIN), np.interp(t2, T2, T3_MAX)
+        reach = ok & (t1 >= THETA1[0]) & (t1 <= THETA1[1]) & (t2 >= T2[0]) & (t2 <= T2[-1]) & (t3 >= lo) & (t3 <= hi)
+    mu = np.where(ok, mu, np.nan)
+    return mu, reach
+
+
+def cube_points(np, spacing: float, centre) -> "np.ndarray":
+    """Cell centres of the 100 mm cube at `spacing`, x fastest (the sampler's and the Rust bench's order)."""
+    n = round(100.0 / spacing)
+    c = (np.arange(n) + 0.5) * spacing - 50.0
+    zz, yy, xx = np.meshgrid(c, c, c, indexing="ij")
+    return np.stack([xx.ravel() + centre[0], yy.ravel() + centre[1], zz.ravel() + centre[2]], axis=1)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Differential evolution on the Rust optimiser's objective.
+
+
+def de_search(np, muplace, spec, bounds, maxiter: int, threads: int, seed: int = 0):
+    """scipy's differential_evolution on the penalised μ_v; each evaluation is the binding's Spec.evaluate at the
+    spec's resolution. Population members are scored on `threads` threads (the binding releases the GIL)."""
+    from scipy.optimize import differential_evolution
+    from scipy.spatial.transform import Rotation
+
+    evaluations = 0
+
+    def objective_one(v):
+        q = Rotation.from_rotvec(v[3:]).as_quat()  # x, y, z, w
+        ev = spec.evaluate(position=[float(v[0]), float(v[1]), float(v[2])], quaternion_wxyz=[q[3], q[0], q[1], q[2]])
+        violation = max(0.0, 1.0 - ev.reachable_fraction)
+        penalty = 0.05 + 2.0 * violation if violation > 0 else 0.0
+        return -(ev.mu_v - penalty)
+
+    pool = ThreadPoolExecutor(threads)
+
+    def objective(population):
+        nonlocal evaluations
+        members = population.T if population.ndim == 2 else population[None, :]
+        evaluations += len(members)
+        return np.array(list(pool.map(objective_one, members)))
+
+    full = [tuple(b) for b in bounds] + [(-np.pi, np.pi)] * 3
+    result = differential_evolution(
+        objective, full, seed=seed, maxiter=maxiter, popsize=15, tol=1e-8, polish=False,
+        updating="deferred", vectorized=True,
+    )
+    pool.shutdown()
+    q = Rotation.from_rotvec(result.x[3:]).as_quat()
+    best = spec.evaluate(position=list(map(float, result.x[:3])), quaternion_wxyz=[q[3], q[0], q[1], q[2]])
+    return best, evaluations, result.nit
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Criterion's estimates.
+
+
+def criterion_estimates() -> dict[str, dict]:
+    rows = {}
+    for est in sorted((ROOT / "target" / "criterion").glob("**/new/estimates.json")):
+        bench = json.loads((est.parent / "benchmark.json").read_text())
+        median = json.loads(est.read_text())["median"]["point_estimate"]
+        elements = (bench.get("throughput") or {}).get("Elements")
+        rows[bench["full_id"]] = {"ns": median, "elements": elements, "mtime": est.stat().st_mtime}
+    return rows
+
+
+def fmt_time(seconds: float) -> str:
+    for unit, scale in (("s", 1.0), ("ms", 1e-3), ("µs", 1e-6)):
+        if seconds >= scale:
+            return f"{seconds / scale:.3g} {unit}"
+    return f"{seconds * 1e9:.3g} ns"
+
+
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def machine() -> dict:
+    info = {"nproc": os.cpu_count(), "cpu": "?", "memory_gib": float("nan"), "flags": "", "load": os.getloadavg()}
+    cpuinfo = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
+    for line in cpuinfo.splitlines():
+        if line.startswith("model name") and info["cpu"] == "?":
+            info["cpu"] = line.split(":", 1)[1].strip()
+        if line.startswith("flags") and not info["flags"]:
+            flags = set(line.split(":", 1)[1].split())
+            info["flags"] = " ".join(f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags)
+        if line.startswith("cpu MHz") and "mhz" not in info:
+            info["mhz"] = float(line.split(":", 1)[1])
+    for line in Path("/proc/meminfo").read_text().splitlines():
+        if line.startswith("MemTotal:"):
+            info["memory_gib"] = int(line.split()[1]) / 1024**2
+    info["kernel"] = platform.release()
+    info["rustc"] = subprocess.run(["rustc", "--version"], capture_output=True, text=True).stdout.strip()
+    info["python"] = platform.python_version()
+    return info
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--write", type=Path, help="write the report (markdown) to this file")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions and a short DE run")
+    parser.add_argument("--no-criterion", action="store_true", help="do not run scripts/bench-quick.sh first")
+    parser.add_argument("--python", help="run with this Python (it must have numpy, scipy and muplace)")
+    parser.add_argument("--no-bootstrap", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--de-maxiter", type=int, default=None, help="DE generations (default 60, quick 15)")
+    args = parser.parse_args()
+    argv = [a for a in sys.argv[1:] if a != "--no-bootstrap"]
+    if args.python and Path(args.python).resolve() != Path(sys.executable).resolve():
+        os.execv(args.python, [args.python, str(Path(__file__).resolve()), *[a for a in argv if a != "--python" and a != args.python], "--no-bootstrap"])
+    if not have_modules():
+        if args.no_bootstrap:
+            raise SystemExit("compare.py: this Python lacks numpy, scipy or muplace")
+        bootstrap(argv)
+
+    import numpy as np
+    import scipy
+
+    import muplace
+
+    started = time.time()
+    repeat = 2 if args.quick else 3
+    de_maxiter = args.de_maxiter or (15 if args.quick else 60)
+    threads = os.cpu_count() or 1
+    print("building the CLI (cargo build --release --bin muplace)", file=sys.stderr)
+    run_quiet(["cargo", "build", "--release", "--locked", "--bin", "muplace"], cwd=ROOT)
+    if not args.no_criterion:
+        print("running scripts/bench-quick.sh (criterion, quick mode)", file=sys.stderr)
+        run_quiet(["bash", str(ROOT / "scripts" / "bench-quick.sh")], cwd=ROOT)
+    info = machine()
+    report: dict = {"machine": info, "numpy": np.__version__, "scipy": scipy.__version__}
+
+    # 1. Per point, the same 1 M points.
+    print("per point: 1 000 000 points of the A2 cube at 1 mm", file=sys.stderr)
+    points = cube_points(np, 1.0, A2)
+    n = len(points)
+    (mu_np, reach_np), t_np, mem_np = timed(lambda: numpy_mu_reachable(np, points), repeat)
+    dev = muplace.Device("phantom-omni")
+    (mu_py, reach_py), t_py, mem_py = timed(lambda: dev.manipulability(points), repeat)
+    a2_spec_text = CUBE + "[evaluate]\nresolution = 1.0\n[placement]\nposition = [-10.0, 94.0, 151.0]\n"
+    a2_path = ROOT / "target" / "compare-a2-1mm.toml"
+    a2_path.write_text(a2_spec_text)
+    a2 = muplace.Spec.from_toml(a2_spec_text)
+    ev_py, t_ev_py, mem_ev_py = timed(lambda: a2.evaluate(), repeat)
+    cli_ev, t_cli_ev, mem_cli_ev = run_cli(["evaluate", str(a2_path), "--json"], repeat)
+    agree_reach = float(np.mean(reach_np == reach_py))
+    both = reach_np & reach_py
+    max_mu_diff = float(np.nanmax(np.abs(mu_np[both] - mu_py[both]))) if both.any() else float("nan")
+    mu_v_np = float(np.where(reach_np, mu_np, 0).sum() / n)
+    mu_v_py = float(np.where(reach_py, mu_py, 0).sum() / n)
+    crit = criterion_estimates()
+    kernel = crit.get("point_cube_a2/analytic_batch_par", {}).get("ns")
+    kernel_serial = crit.get("point_cube_a2/analytic_batch", {}).get("ns")
+    report["per_point"] = {
+        "points": n,
+        "numpy_s": t_np, "binding_s": t_py, "binding_evaluate_s": t_ev_py, "cli_evaluate_s": t_cli_ev,
+        "kernel_parallel_s": kernel / 1e9 if kernel else None,
+        "kernel_serial_s": kernel_serial / 1e9 if kernel_serial else None,
+        "mu_v": {"numpy": mu_v_np, "binding": mu_v_py, "binding_evaluate": ev_py.mu_v, "cli": cli_ev["mu_v"]},
+        "reachability_agreement": agree_reach, "max_mu_difference": max_mu_diff,
+        "peak_mib": {"numpy": mem_np, "binding": mem_py, "binding_evaluate": mem_ev_py, "cli": mem_cli_ev},
+    }
+
+    # 2. The placement search.
+    devices, _, _ = run_cli(["devices", "--json"], 1)
+    rw = devices["devices"][0]["rw_bounds_mm"]
+    bounds = list(zip(rw["min"], rw["max"]))
+    searches = {}
+    for name, text, cli_args in (
+        ("cube", CUBE, None),
+        ("shoulder", (ROOT / "examples" / "shoulder.toml").read_text(), []),
+    ):
+        print(f"optimise: {name} (muplace CLI and binding, then scipy DE)", file=sys.stderr)
+        spec = muplace.Spec.from_toml(text, base_dir=str(ROOT / "examples"))
+        if cli_args is None:
+            path = ROOT / "target" / "compare-cube.toml"
+            path.write_text(text)
+            cli_args = [str(path)]
+        cli_opt, t_cli_opt, mem_cli_opt = run_cli(["optimise", *cli_args, "--json"], repeat)
+        best_py, t_opt_py, mem_opt_py = timed(lambda: spec.optimise(), 1 if args.quick else 2)
+        (de_best, de_evals, de_iters), t_de, mem_de = timed(lambda: de_search(np, muplace, spec, bounds, de_maxiter, threads), 1)
+        searches[name] = {
+            "cli_s": t_cli_opt, "cli_internal_s": cli_opt["optimiser"]["seconds"], "binding_s": t_opt_py,
+            "de_s": t_de, "de_evaluations": de_evals, "de_generations": de_iters,
+            "muplace_evaluations": cli_opt["optimiser"]["evaluations"],
+            "mu_v": {"muplace": cli_opt["mu_v"], "binding": best_py.mu_v, "de": de_best.mu_v},
+            "reachable_fraction": {"muplace": cli_opt["reachable_fraction"], "de": de_best.reachable_fraction},
+            "peak_mib": {"cli": mem_cli_opt, "binding": mem_opt_py, "de": mem_de},
+        }
+    report["optimise"] = searches
+    report["criterion"] = {k: v for k, v in crit.items() if v["mtime"] >= started - 3600 * 24}
+    report["seconds"] = time.time() - started
+    print(json.dumps(report, indent=1, default=str))
+    if args.write:
+        args.write.write_text(render(report, quick=args.quick, de_maxiter=de_maxiter, threads=threads))
+        print(f"wrote {args.write}", file=sys.stderr)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The document.
+
+
+def render(r: dict, quick: bool, de_maxiter: int, threads: int) -> str:
+    m, pp, crit = r["machine"], r["per_point"], r["criterion"]
+    ns = lambda s: s * 1e9 / pp["points"]  # noqa: E731
+    today = datetime.date.today().isoformat()
+    out = []
+    w = out.append
+    w("# Performance\n")
+    w(f"Generated by `python3 benches/compare.py --write docs/performance.md` on {today}"
+      f"{' (quick mode)' if quick else ''}; the criterion numbers come from `scripts/bench-quick.sh` run by it. "
+      "Ratios are the claims: absolute times depend on the machine and on what else runs on it.\n")
+    w("## Machine\n")
+    w(f"- CPU: {m['cpu']} ({m.get('mhz', 0):.0f} MHz), {m['nproc']} cores; vector extensions present: {m['flags']} "
+      "(the build targets baseline x86-64, SSE2: no `target-cpu` flag)")
+    w(f"- Memory: {m['memory_gib']:.1f} GiB; kernel {m['kernel']}; {m['rustc']}; Python {m['python']}, "
+      f"numpy {r['numpy']}, scipy {r['scipy']}")
+    w(f"- Load average when the run started: {', '.join(f'{x:.2f}' for x in m['load'])} (other builds share the "
+      "two cores: expect noise, and parallel speed-ups below 2×)\n")
+
+    w("## μ + reachability per point: 1 000 000 points\n")
+    w("The paper's 100 mm cube at 1 mm placed as case A2, the same points for every path (numpy builds them; the "
+      "Rust bench and the CLI's sampler produce the same cell centres).\n")
+    w("| path | time | ns/point | numpy ÷ path | μ_v | peak RSS |")
+    w("|---|---|---|---|---|---|")
+    rows = [("numpy closed form + IK (this script)", pp["numpy_s"], pp["mu_v"]["numpy"], pp["peak_mib"]["numpy"]),
+            ("Python binding `Device.manipulability`", pp["binding_s"], pp["mu_v"]["binding"], pp["peak_mib"]["binding"])]
+    if pp["kernel_serial_s"]:
+        rows.append(("Rust batch kernel, 1 thread (criterion)", pp["kernel_serial_s"], None, None))
+    if pp["kernel_parallel_s"]:
+        rows.append((f"Rust batch kernel, {threads} threads (criterion)", pp["kernel_parallel_s"], None, None))
+    rows.append(("binding `Spec.evaluate` at 1 mm (sampling + μ_v + report)", pp["binding_evaluate_s"], pp["mu_v"]["binding_evaluate"], pp["peak_mib"]["binding_evaluate"]))
+    rows.append(("CLI `muplace evaluate` at 1 mm (whole process)", pp["cli_evaluate_s"], pp["mu_v"]["cli"], pp["peak_mib"]["cli"]))
+    for name, t, mu_v, mem in rows:
+        w(f"| {name} | {fmt_time(t)} | {ns(t):.1f} | {pp['numpy_s'] / t:.1f}× | "
+          f"{'' if mu_v is None else f'{mu_v:.10f}'} | {'' if mem is None else f'{mem:.0f} MiB'} |")
+    w("")
+    w(f"numpy and the binding agree on reachability at {100 * pp['reachability_agreement']:.4f} % of the points and on "
+      f"μ to {pp['max_mu_difference']:.1e} where both say reachable. The in-process peak RSS includes the 24 MB "
+      "input array and the interpreter.\n")
+
+    w("## Placement search: muplace optimise against scipy differential evolution\n")
+    w(f"Full 6 DoF, the same objective and bounds; DE (`popsize = 15`, `maxiter = {de_maxiter}`, `polish = False`, "
+      f"seed 0) scores each candidate with the binding's `Spec.evaluate` at the spec's resolution (2 mm), "
+      f"population members on {threads} threads. muplace: default budgets, seed 0.\n")
+    w("| case | muplace CLI | binding `Spec.optimise` | scipy DE | DE ÷ CLI | μ_v muplace | μ_v DE | evaluations muplace / DE | peak RSS CLI / DE |")
+    w("|---|---|---|---|---|---|---|---|---|")
+    for name, s in r["optimise"].items():
+        w(f"| {name} | {fmt_time(s['cli_s'])} | {fmt_time(s['binding_s'])} | {fmt_time(s['de_s'])} | "
+          f"{s['de_s'] / s['cli_s']:.0f}× | {s['mu_v']['muplace']:.4f} | {s['mu_v']['de']:.4f} | "
+          f"{s['muplace_evaluations']} / {s['de_evaluations']} | {s['peak_mib']['cli']:.0f} / {s['peak_mib']['de']:.0f} MiB |")
+    w("")
+    w("The CLI time is the whole process (parse, sample three resolutions, search, report with baseline and "
+      "sensitivity). DE's evaluations are full evaluations at 2 mm; muplace spends most of its evaluations on a "
+      "coarse sampling (about 1 000 samples), refines on a medium one and polishes at the spec's resolution. A DE "
+      "run that ends below muplace's μ_v makes its ratio a lower bound.\n")
+
+    def c(name):
+        v = crit.get(name)
+        return None if v is None else v["ns"]
+
+    def cell(name, per=False):
+        v = crit.get(name)
+        if v is None:
+            return "–"
+        text = fmt_time(v["ns"] / 1e9)
+        if per and v.get("elements"):
+            text += f" ({v['ns'] / v['elements']:.2f} ns/pt)"
+        return text
+
+    w("## Stage costs (criterion, quick mode)\n")
+    w("| stage | benchmark | median |")
+    w("|---|---|---|")
+    for stage, name, per in [
+        ("μ + reach, 1 M points, scalar `Device::manipulability` via `dyn`", "point_cube_a2/analytic_scalar", True),
+        ("μ + reach, 1 M points, batch kernel, 1 thread", "point_cube_a2/analytic_batch", True),
+        ("μ + reach, 1 M points, batch kernel, rayon", "point_cube_a2/analytic_batch_par", True),
+        ("μ (interpolated) + reach, 1 M points, planar map at 1 mm", "point_cube_a2/map_lookup", True),
+        ("same, 1 M random points of the RW's bounding box, batch, rayon", "point_rw_box/analytic_batch_par", True),
+        ("reachability grid + device (once per process)", "map_build/reach_grid", False),
+        ("μ map at 1 mm, planar (H, y)", "map_build/planar_1mm", False),
+        ("μ map at 1 mm, volumetric (whole RW box, 28 M nodes)", "map_build/volumetric_1mm", False),
+        ("EW sampling, cube at 2 mm", "ew_sampling/cube_2mm", False),
+        ("EW sampling, cube at 2 mm with the 4 mm companion", "ew_sampling/cube_2mm_with_coarse", False),
+        ("EW sampling, shoulder at 2 mm", "ew_sampling/shoulder_2mm", False),
+        ("μ_v (score), cube at 2 mm, 125 000 samples", "mu_v/cube_2mm", True),
+        ("μ_v (score), shoulder at 2 mm", "mu_v/shoulder_2mm", True),
+        ("μ_v (score), cube at 10 mm (the optimiser's coarse stage)", "mu_v/cube_coarse_10mm", True),
+        ("μ_v (score), cube at 4 mm (the medium stage)", "mu_v/cube_medium_4mm", True),
+        ("full report (`evaluate`), cube at 2 mm", "mu_v/cube_2mm_evaluate", False),
+        ("optimise, cube", "optimise/cube", False),
+        ("optimise, shoulder", "optimise/shoulder", False),
+    ]:
+        w(f"| {stage} | `{name}` | {cell(name, per)} |")
+    w("")
+    w("## Scaling of μ_v with EW volume and resolution\n")
+    w("| EW | samples | μ_v time | ns/sample |")
+    w("|---|---|---|---|")
+    for key in sorted((k for k in crit if k.startswith("mu_v_scaling/")), key=lambda k: (k.split("/")[1], float(k.split("/")[2]))):
+        v = crit[key]
+        _, kind, value = key.split("/")
+        label = f"cube {value} mm at 2 mm" if kind.startswith("side") else f"100 mm cube at {value} mm"
+        w(f"| {label} | {v['elements']} | {fmt_time(v['ns'] / 1e9)} | {v['ns'] / v['elements']:.2f} |")
+    w("")
+    w("The cost is linear in the number of samples, V / h³: doubling the cube's side or halving the cell size "
+      "costs 8×; below a few thousand samples the fixed cost of a call (the rayon split, one dyn call per "
+      "4 096-sample chunk) shows.\n")
+
+    goal = lambda ok: "met" if ok else "not met"  # noqa: E731
+    cube_s, shoulder_s = r["optimise"]["cube"], r["optimise"]["shoulder"]
+    mu_v_cube = c("mu_v/cube_2mm")
+    par = pp["kernel_parallel_s"]
+    w("## Goals of issue #7\n")
+    w("| goal | measured | |")
+    w("|---|---|---|")
+    if par:
+        w(f"| μ + reachability, batch of 1 M, ≥ 50× numpy (≤ 3 ns/pt) | {ns(par):.2f} ns/pt, {pp['numpy_s'] / par:.0f}× numpy | {goal(ns(par) <= 3.0)} |")
+    if mu_v_cube:
+        w(f"| μ_v of the cube at 2 mm ≤ 0.4 ms | {mu_v_cube / 1e6:.3f} ms | {goal(mu_v_cube <= 0.4e6)} |")
+    vol = c("map_build/volumetric_1mm")
+    if vol:
+        w(f"| μ map at 1 mm over the whole RW ≤ 1 s | {fmt_time(vol / 1e9)} (volumetric), {cell('map_build/planar_1mm')} (planar) | {goal(vol <= 1e9)} |")
+    for name, s in (("cube", cube_s), ("shoulder", shoulder_s)):
+        w(f"| optimise {name} ≤ 0.5 s, ≥ 50× DE at equal or higher μ_v | {fmt_time(s['cli_s'])} (CLI), "
+          f"{s['de_s'] / s['cli_s']:.0f}× DE, μ_v {s['mu_v']['muplace']:.4f} vs {s['mu_v']['de']:.4f} | "
+          f"{goal(s['cli_s'] <= 0.5 and s['de_s'] / s['cli_s'] >= 50 and s['mu_v']['muplace'] >= s['mu_v']['de'])} |")
+    w("")
+    w(PROFILE_NOTES)
+    return "\n".join(out) + "\n"
+
+
+PROFILE_NOTES = """## What the profiles showed, and what was done
+
+Profiles with `perf record` (cpu-clock sampling: the VM exposes no hardware counters) of `muplace optimise` on the
+cube and of the benches; `perf annotate` for the hot loops, LLVM's vectoriser remarks
+(`-Cllvm-args=-pass-remarks-missed=loop-vectorize`) for why a loop stayed scalar.
+
+1. **Before**: 72 % of `optimise` in `PhantomDevice::manipulability` (scalar, one dyn call and one `Option` per
+   point), 12 % in `planar_reachable`, 2–3 % in libm's `atan2`/`sincos`/`acos` (points in boundary cells of the
+   reachability grid taking the exact inverse kinematics). About 15 ns per point.
+2. **Batch kernel** (`crates/muplace-core/src/phantom.rs`): `ManipulabilityField::at_batch`, `sum_reachable` and
+   `sum_reachable_moved` (default methods; `DirectField`s of the PHANToM family, plain or in an `Arc`, dispatch
+   to the kernel), and `PhantomDevice::manipulability_batch` / `par_manipulability_batch`. Points go through in
+   blocks of 256 in structure-of-arrays form: pass 0 applies the placement and the user frame, pass 1 is
+   straight-line arithmetic the compiler vectorises (closed form, yaw-sector cross products, grid index), pass
+   2 reads the classified grid (a gather) and adds μ in point order. Bit for bit the point-by-point results
+   (unit tests compare every bit on random, integer, signed-zero and non-finite points, and μ_v against the old
+   loop; `muplace optimise` and `evaluate` print the same digits).
+3. **Vectorisation traps** found with the remarks: LLVM's cost model for baseline x86-64 prices a `divpd`
+   like two `divsd`, so it refuses a loop where a division or square root is computed *under a condition*
+   (`if valid { min / max } else { NaN }`); computing everything and selecting after vectorises (8 → 6 ns/pt).
+   `f64::floor` is a libm call without SSE4.1 and there is no vector float-to-integer conversion in SSE2: the
+   grid index is computed in floats with the 1.5·2⁵² rounding trick, clamped onto a border of outside cells.
+4. **Reachability without trigonometry**: the (H, y) grid's boundary cells (0.5 mm) got 8 × 8 sub-cells, so only
+   points within about 0.1 mm of the region's boundary run the exact inverse kinematics (libm time in
+   `optimise` from ~20 % of the kernel's to under 1 %); the grid is classified by flood fill (one exact test per
+   connected set instead of one per cell), which cut the per-process build from ~40 ms to ~14 ms.
+5. **Where the time goes now**: the divide/square-root unit. Exactness fixes the operations: 4 square roots and 2
+   divisions per point, ≈ 4.5 ns/pt on one core at the measured `sqrtpd`/`divpd` throughput of this CPU; the
+   kernel runs at ≈ 6.8 ns/pt/core, μ_v at ≈ 8.7 ns/pt/core (the placement and the in-order sum). Building
+   with `-C target-cpu=native` changes nothing measurable (the divider is the limit, not the vector width).
+   A 1 M-point batch from memory is also bounded by this VM's memory bandwidth (~7–10 GB/s for both cores
+   together; 33 bytes per point in and out).
+"""
+
+
+if __name__ == "__main__":
+    main()
