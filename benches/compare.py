@@ -45,6 +45,9 @@ ROOT = Path(__file__).resolve().parent.parent
 VENV = ROOT / ".venv-bench"
 CLI = ROOT / "target" / "release" / "muplace"
 
+# Benchmarks re-run in criterion's normal mode after the quick pass (criterion filters are regular expressions).
+FULL_RUNS = [("kernels", "^point_cube_a2/analytic_batch"), ("workspace", "^mu_v/(cube|shoulder)_2mm$")]
+
 CUBE = '[[part]]\nname = "cube"\nshape = "box"\nsize = [100.0, 100.0, 100.0]\n'
 A2 = (-10.0, 94.0, 151.0)
 
@@ -273,7 +276,17 @@ def main() -> None:
     parser.add_argument("--python", help="run with this Python (it must have numpy, scipy and muplace)")
     parser.add_argument("--no-bootstrap", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--de-maxiter", type=int, default=None, help="DE generations (default 60, quick 15)")
+    parser.add_argument("--render", type=Path, help="only render a report printed by an earlier run (its JSON)")
     args = parser.parse_args()
+    if args.render:
+        saved = json.loads(args.render.read_text())
+        settings = saved.get("settings", {"quick": False, "de_maxiter": 60, "threads": 2})
+        text = render(saved, quick=settings["quick"], de_maxiter=settings["de_maxiter"], threads=settings["threads"])
+        if args.write:
+            args.write.write_text(text)
+        else:
+            print(text)
+        return
     argv = [a for a in sys.argv[1:] if a != "--no-bootstrap"]
     if args.python and Path(args.python).resolve() != Path(sys.executable).resolve():
         os.execv(args.python, [args.python, str(Path(__file__).resolve()), *[a for a in argv if a != "--python" and a != args.python], "--no-bootstrap"])
@@ -296,6 +309,10 @@ def main() -> None:
     if not args.no_criterion:
         print("running scripts/bench-quick.sh (criterion, quick mode)", file=sys.stderr)
         run_quiet(["bash", str(ROOT / "scripts" / "bench-quick.sh")], cwd=ROOT)
+        # The headline numbers again in criterion's normal mode (many samples: robust to a busy machine).
+        for bench, pattern in FULL_RUNS:
+            print(f"criterion, normal mode: {bench} {pattern}", file=sys.stderr)
+            run_quiet(["cargo", "bench", "--quiet", "--bench", bench, "--", "--noplot", pattern], cwd=ROOT)
     info = machine()
     report: dict = {"machine": info, "numpy": np.__version__, "scipy": scipy.__version__}
 
@@ -359,6 +376,8 @@ def main() -> None:
     report["optimise"] = searches
     report["criterion"] = {k: v for k, v in crit.items() if v["mtime"] >= started - 3600 * 24}
     report["seconds"] = time.time() - started
+    report["settings"] = {"quick": args.quick, "de_maxiter": de_maxiter, "threads": threads}
+    report["full_runs"] = [] if args.no_criterion else FULL_RUNS
     print(json.dumps(report, indent=1, default=str))
     if args.write:
         args.write.write_text(render(report, quick=args.quick, de_maxiter=de_maxiter, threads=threads))
@@ -437,7 +456,14 @@ def render(r: dict, quick: bool, de_maxiter: int, threads: int) -> str:
             text += f" ({v['ns'] / v['elements']:.2f} ns/pt)"
         return text
 
-    w("## Stage costs (criterion, quick mode)\n")
+    w("## Stage costs (criterion)\n")
+    if r.get("full_runs"):
+        w("Quick mode (`scripts/bench-quick.sh`: two rounds per benchmark), except `point_cube_a2/analytic_batch*`, "
+          "`mu_v/cube_2mm` and `mu_v/shoulder_2mm`, which compare.py re-runs in criterion's normal mode (10–100 "
+          "samples): under load a quick-mode median can be twice the quiet-machine time.\n")
+    else:
+        w("Quick mode (`scripts/bench-quick.sh`: two rounds per benchmark): under load a quick-mode median can be "
+          "twice the quiet-machine time; `cargo bench --bench NAME` gives the careful numbers.\n")
     w("| stage | benchmark | median |")
     w("|---|---|---|")
     for stage, name, per in [
@@ -525,11 +551,24 @@ cube and of the benches; `perf annotate` for the hot loops, LLVM's vectoriser re
    `optimise` from ~20 % of the kernel's to under 1 %); the grid is classified by flood fill (one exact test per
    connected set instead of one per cell), which cut the per-process build from ~40 ms to ~14 ms.
 5. **Where the time goes now**: the divide/square-root unit. Exactness fixes the operations: 4 square roots and 2
-   divisions per point, ≈ 4.5 ns/pt on one core at the measured `sqrtpd`/`divpd` throughput of this CPU; the
-   kernel runs at ≈ 6.8 ns/pt/core, μ_v at ≈ 8.7 ns/pt/core (the placement and the in-order sum). Building
-   with `-C target-cpu=native` changes nothing measurable (the divider is the limit, not the vector width).
-   A 1 M-point batch from memory is also bounded by this VM's memory bandwidth (~7–10 GB/s for both cores
-   together; 33 bytes per point in and out).
+   divisions per point, ≈ 4.5 ns/pt on one core at the measured `sqrtpd`/`divpd` throughput of this CPU (0.84
+   and 0.56 ns per lane); the kernel runs at ≈ 6.8–7.2 ns/pt/core in cache, μ_v at ≈ 8.7 ns/pt/core (the
+   placement and the in-order sum on top), best of many runs. Built with `-C target-cpu=native` (AVX-512 here;
+   not done: the binaries and the wheel must run on any x86-64, and the flag belongs in a `.cargo/config.toml`
+   the project does not have) the same kernel runs at ≈ 5.5 ns/pt: wider vectors halve the work besides the
+   divider. A 1 M-point batch from memory is also bounded by this VM's memory bandwidth (≈ 7–10 GB/s for both
+   cores together, 33 bytes per point in and out), which is why two threads gain less on 1 M points than on
+   cached blocks.
+6. **Best-of-many timings** taken while developing (minimum over 30–400 runs of the same call, which filters out
+   the other builds on the machine; not regenerated by this script): batch kernel on cached 64 K-point blocks
+   6.8–7.2 ns/pt on 1 thread, 3.4–3.6 ns/pt on 2; μ_v of the cube at 2 mm 1.09 ms on 1 thread, 0.58 ms on 2
+   (goal 0.4 ms: not met; it would need ≈ 6.4 ns/pt per core, below what four exact square roots, two exact
+   divisions, the placement and the in-order sum cost on SSE2); `muplace optimise` (whole search and report,
+   library call) 0.45–0.52 s for the cube and 0.30–0.39 s for the shoulder at load 4, 0.70 s and 0.42 s of CPU
+   time; before this work 1.66 s and 0.95 s of CPU time (best of 3 runs of the old binary, same load).
+7. **Unchanged on purpose**: every result is bit-identical to the point-by-point code, so no reassociation of the
+   in-order sums, no reciprocal instead of a division, no `f32`; the optimiser's own costs (CMA-ES, sampling,
+   reports) are a few per cent of `optimise`.
 """
 
 

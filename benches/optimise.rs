@@ -10,6 +10,7 @@ use std::hint::black_box;
 use std::ops::ControlFlow;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use muplace::spec::OptimiseOverrides;
 
 fn optimise(c: &mut Criterion) {
     let mut group = c.benchmark_group("optimise");
@@ -17,7 +18,9 @@ fn optimise(c: &mut Criterion) {
     for (name, spec) in [("cube", common::cube()), ("shoulder", common::shoulder())] {
         group.bench_function(name, |b| {
             b.iter(|| {
-                let run = spec.optimise(&Default::default(), &mut |_| ControlFlow::Continue(())).expect("optimises");
+                let run = spec
+                    .optimise(&OptimiseOverrides::default(), &mut |_| ControlFlow::Continue(()))
+                    .expect("optimises");
                 black_box(run.report.best.mu_v)
             });
         });

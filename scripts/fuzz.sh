@@ -72,7 +72,7 @@ if [ -f "$log" ]; then
     grep -E '^(#[0-9]+[[:space:]]+DONE|Done [0-9]+ runs|stat::)' "$log" || true
     grep -E '^(==[0-9]+==|thread .* panicked|SUMMARY|artifact_prefix|Test unit written)' "$log" || true
 fi
-echo "corpus: $(find "$corpus" -type f | wc -l) files, $(du -sh "$corpus" | cut -f1)"
+echo "corpus: $(find "$corpus" -type f | wc -l) files, $(du -sh --apparent-size "$corpus" | cut -f1)"
 echo "artifacts (crash-/timeout-/oom-/leak-): $after ($((after - before)) new) in $artifacts"
 echo "libFuzzer exit status: $status"
 if [ "$status" -ne 0 ] || [ "$((after - before))" -gt 0 ] || { [ -f "$log" ] && grep -q 'deadly signal\|==ERROR\|panicked' "$log"; }; then

@@ -1,7 +1,5 @@
 //! Errors as the user sees them: miette reports with the spec's source and a label at the fault.
 
-use std::path::Path;
-
 use miette::{Diagnostic, NamedSource, Report, SourceSpan};
 use muplace_spec::SpecError;
 
@@ -41,11 +39,6 @@ impl Failure {
     /// An internal failure (exit 1).
     pub fn internal(e: impl std::fmt::Display) -> Self {
         Self { code: 1, report: Report::new(Plain { message: e.to_string(), help: None }) }
-    }
-
-    /// A file that could not be read or written (exit 1).
-    pub fn io(path: &Path, e: &dyn std::fmt::Display) -> Self {
-        Self { code: 1, report: Report::new(Plain { message: format!("`{}`: {e}", path.display()), help: None }) }
     }
 
     /// A file that could not be written (exit 1); `e` already names the file.

@@ -93,4 +93,47 @@ impl PhantomDevice {
             .zip(mu.par_chunks_mut(PARALLEL_CHUNK).zip(reachable.par_chunks_mut(PARALLEL_CHUNK)))
             .for_each(|(((x, y), z), (m, r))| self.manipulability_batch(x, y, z, index, m, r));
     }
+
+    /// [`evaluate_points`] for points given as coordinate slices (user frame, mm), through the batch kernel and
+    /// in parallel: `mu[i]` and `reachable[i]` are `evaluate_points(self, frame, index, ..)[i]`'s, bit for bit
+    /// (each point goes through [`UserFrame::to_device`], also with a zero origin).
+    ///
+    /// ```
+    /// use muplace_core::{evaluate_points, ManipulabilityIndex, PhantomDevice, Point, UserFrame};
+    /// let (omni, frame) = (PhantomDevice::omni(), UserFrame::new([0.0, 5.0, -60.0]));
+    /// let (xs, ys, zs) = ([0.0, -0.0, 30.0], [60.0, 0.0, 80.0], [200.0, 60.0, 210.0]);
+    /// let (mut mu, mut ok) = ([0.0; 3], [false; 3]);
+    /// omni.par_manipulability_batch_user(&frame, &xs, &ys, &zs, ManipulabilityIndex::InverseCondition, &mut mu, &mut ok);
+    /// let points: Vec<Point> = (0..3).map(|i| Point::new(xs[i], ys[i], zs[i])).collect();
+    /// let expected = evaluate_points(&omni, &frame, ManipulabilityIndex::InverseCondition, &points);
+    /// for i in 0..3 {
+    ///     assert!(mu[i].to_bits() == expected[i].mu.to_bits() && ok[i] == expected[i].reachable);
+    /// }
+    /// ```
+    ///
+    /// # Panics
+    /// When the five slices do not all have the same length.
+    #[allow(clippy::too_many_arguments)]
+    pub fn par_manipulability_batch_user(
+        &self,
+        frame: &UserFrame,
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        index: ManipulabilityIndex,
+        mu: &mut [f64],
+        reachable: &mut [bool],
+    ) {
+        let n = xs.len();
+        assert!(
+            ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
+            "batch slices of different lengths"
+        );
+        let offset = crate::phantom::Offset(frame.origin_mm());
+        xs.par_chunks(PARALLEL_CHUNK)
+            .zip(ys.par_chunks(PARALLEL_CHUNK))
+            .zip(zs.par_chunks(PARALLEL_CHUNK))
+            .zip(mu.par_chunks_mut(PARALLEL_CHUNK).zip(reachable.par_chunks_mut(PARALLEL_CHUNK)))
+            .for_each(|(((x, y), z), (m, r))| self.batch(offset, x, y, z, index, m, r));
+    }
 }

@@ -1,5 +1,9 @@
 //! The PHANToM family of haptic devices (SPEC §1).
 
+// The batch kernel's helpers must inline into its vectorised loop, whose tests combine booleans without
+// short-circuits (a branch per lane would stop the vectorisation).
+#![allow(clippy::inline_always, clippy::nonminimal_bool, clippy::manual_range_contains)]
+
 use std::f64::consts::PI;
 
 use nalgebra::Matrix3;
@@ -364,6 +368,7 @@ impl PhantomDevice {
     /// index); pass 2 reads the grid (a gather), sends the rare points on the grid's boundary cells (the yaw
     /// axis among them) to the exact tests and hands each point's `(μ, reachable)` to the sink.
     #[inline(never)]
+    #[allow(clippy::needless_bitwise_bool)]
     fn kernel<I: IndexFn, M: Mapping, S: Sink>(&self, mapping: M, xs: &[f64], ys: &[f64], zs: &[f64], sink: &mut S) {
         let grid = self.grid();
         let form = ClosedForm::new(self.params.l1, self.params.l2);
@@ -891,6 +896,31 @@ mod tests {
                     }
                     assert_eq!((sum.to_bits(), count), (expected.to_bits(), expected_count), "{index} {range:?}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_user_frame_batch_is_evaluate_points_bit_for_bit() {
+        let (xs, ys, zs) = points();
+        let n = xs.len();
+        let omni = PhantomDevice::omni();
+        let list: Vec<Point> = (0..n).map(|i| Point::new(xs[i], ys[i], zs[i])).collect();
+        for origin in [[0.0; 3], [0.0, 5.0, -60.0]] {
+            let frame = UserFrame::new(origin);
+            let expected = crate::evaluate_points(&omni, &frame, ManipulabilityIndex::InverseCondition, &list);
+            let (mut mu, mut ok) = (vec![0.0; n], vec![false; n]);
+            omni.par_manipulability_batch_user(
+                &frame,
+                &xs,
+                &ys,
+                &zs,
+                ManipulabilityIndex::InverseCondition,
+                &mut mu,
+                &mut ok,
+            );
+            for i in 0..n {
+                assert!(mu[i].to_bits() == expected[i].mu.to_bits() && ok[i] == expected[i].reachable, "point {i}");
             }
         }
     }

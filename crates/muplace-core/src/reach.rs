@@ -18,6 +18,9 @@
 //!   points in boundary sub-cells (a band about 0.2 mm wide instead of 1.5 mm) run the exact inverse
 //!   kinematics.
 
+// The batch kernel's lookups must inline into its vectorised loop.
+#![allow(clippy::inline_always)]
+
 use crate::PhantomDevice;
 
 pub(crate) const OUTSIDE: u8 = 0;
@@ -202,10 +205,8 @@ impl PlanarReachGrid {
         let mut fine = vec![UNKNOWN; count as usize * SUB * SUB];
         // A dense slot table for the build only (the lookups use the rank structure).
         let mut slots = vec![u32::MAX; nh * ny];
-        let mut next = 0;
-        for (c, _) in class.iter().enumerate().filter(|(_, v)| **v == BOUNDARY) {
-            slots[c] = next;
-            next += 1;
+        for (slot, (c, _)) in class.iter().enumerate().filter(|(_, v)| **v == BOUNDARY).enumerate() {
+            slots[c] = slot as u32;
         }
         let slot_of = |c: usize| (slots[c] != u32::MAX).then(|| slots[c] as usize);
         let (fh, fy) = (nh * SUB, ny * SUB);
@@ -355,6 +356,7 @@ pub(crate) fn index_bits(f: f64) -> u64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)]
 mod tests {
     use super::*;
 

@@ -38,7 +38,7 @@ pub struct EvaluationOptions {
 
 impl EvaluationOptions {
     #[inline]
-    fn banded(&self, mu: f64) -> f64 {
+    fn banded(self, mu: f64) -> f64 {
         if self.bands == 0 {
             mu
         } else {
@@ -71,6 +71,7 @@ const BLOCK: usize = 128;
 /// bit. Without bands the field does it all in one call ([`ManipulabilityField::sum_reachable_moved`], fused
 /// into the PHANToM kernel); with bands it is asked a block at a time ([`ManipulabilityField::at_batch`]).
 #[inline]
+#[allow(clippy::trivially_copy_pass_by_ref)] // the same `&EvaluationOptions` as the public `score` it serves
 fn chunk_sum(
     sampled: &SampledWorkspace,
     field: &dyn ManipulabilityField,
@@ -279,7 +280,9 @@ pub fn evaluate(
     }
     if !all.is_empty() {
         let total = all.len() as f64;
-        volume_fraction.iter_mut().for_each(|f| *f /= total);
+        for f in &mut volume_fraction {
+            *f /= total;
+        }
     }
     let mu_min = all.iter().copied().fold(f64::INFINITY, f64::min);
     let mu_p05 = nearest_rank(&mut all, 0.05);
@@ -333,6 +336,7 @@ mod tests {
     use crate::{EffectiveWorkspace, Mode, Part, Shape};
 
     /// The point-by-point μ_v sum that `chunk_sum` replaced: the definition the fast paths must match bit for bit.
+    #[allow(clippy::trivially_copy_pass_by_ref)]
     fn reference(
         sampled: &SampledWorkspace,
         field: &dyn ManipulabilityField,

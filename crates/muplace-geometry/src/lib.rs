@@ -42,7 +42,7 @@ pub use placement::{Placement, Turn, rotation_from_turns};
 pub use sampling::{MAX_GRID_CELLS, MAX_SAMPLES, SampledWorkspace};
 pub use shape::Shape;
 pub use trajectory::{MAX_TRAJECTORY_POINTS, TrajectoryError, TrajectorySolid, load_trajectory};
-pub use workspace::{EffectiveWorkspace, Mode, Part};
+pub use workspace::{EffectiveWorkspace, MAX_NAMES, Mode, Part};
 
 /// A point in millimetres.
 pub type Point = nalgebra::Point3<f64>;
