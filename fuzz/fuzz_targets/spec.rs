@@ -48,7 +48,7 @@ fn cheap_resolution(spec: &Spec, samples: f64) -> f64 {
         return own;
     }
     let (lo, hi) = spec.workspace.bounds();
-    // NaN (a degenerate bounding box) falls back to the spec's own value through `max`.
+    // NaN (a degenerate bounding box) falls back to the spec's own value through the caller's `.max(own)`.
     (hi - lo).max() / samples.cbrt()
 }
 
@@ -67,7 +67,12 @@ fn check(report: &EvaluationReport) {
         assert!(report.mu_v <= 1.0 + 1e-12, "an inverse condition μ_v of {}", report.mu_v);
     }
     for part in &report.parts {
-        assert!(fraction(part.reachable_fraction), "part {}: reachable_fraction {}", part.name, part.reachable_fraction);
+        assert!(
+            fraction(part.reachable_fraction),
+            "part {}: reachable_fraction {}",
+            part.name,
+            part.reachable_fraction
+        );
         assert!(part.mu_v.is_finite() && part.mu_v >= 0.0, "part {}: mu_v {}", part.name, part.mu_v);
     }
 }
@@ -94,7 +99,8 @@ fuzz_target!(|data: &[u8]| {
     if cells > MAX_GRID_CELLS as f64 || expected > MAX_SAMPLES as f64 {
         assert!(spec.sample(own).is_err(), "a sampling past the caps was accepted");
     }
-    let placement = spec.placement.unwrap_or_else(|| Placement::new([0.0, 100.0, 150.0], nalgebra::UnitQuaternion::identity()));
+    let placement =
+        spec.placement.unwrap_or_else(|| Placement::new([0.0, 100.0, 150.0], nalgebra::UnitQuaternion::identity()));
     let overrides = EvaluateOverrides {
         resolution_mm: Some(cheap_resolution(&spec, EVALUATE_SAMPLES).max(own)),
         placement: spec.placement.is_none().then_some(placement),
@@ -124,7 +130,10 @@ fuzz_target!(|data: &[u8]| {
         match spec.optimise(&overrides, &mut |_| ControlFlow::Continue(())) {
             Ok(optimised) => {
                 if *DEBUG {
-                    eprintln!("optimised: {} evaluations, mu_v {}", optimised.report.optimiser.evaluations, optimised.report.best.mu_v);
+                    eprintln!(
+                        "optimised: {} evaluations, mu_v {}",
+                        optimised.report.optimiser.evaluations, optimised.report.best.mu_v
+                    );
                 }
                 check(&optimised.report.best);
                 if let Some(baseline) = &optimised.report.baseline {
