@@ -78,11 +78,7 @@ impl PhantomDevice {
         mu: &mut [f64],
         reachable: &mut [bool],
     ) {
-        let n = xs.len();
-        assert!(
-            ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
-            "batch slices of different lengths"
-        );
+        let n = crate::phantom::checked_batch_len(xs, ys, zs, mu, reachable);
         if n <= PARALLEL_CHUNK {
             self.manipulability_batch(xs, ys, zs, index, mu, reachable);
             return;
@@ -124,11 +120,7 @@ impl PhantomDevice {
         mu: &mut [f64],
         reachable: &mut [bool],
     ) {
-        let n = xs.len();
-        assert!(
-            ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
-            "batch slices of different lengths"
-        );
+        crate::phantom::checked_batch_len(xs, ys, zs, mu, reachable);
         let offset = crate::phantom::Offset(frame.origin_mm());
         xs.par_chunks(PARALLEL_CHUNK)
             .zip(ys.par_chunks(PARALLEL_CHUNK))

@@ -69,11 +69,7 @@ fn pointwise<F: ManipulabilityField + ?Sized>(
     mu: &mut [f64],
     reachable: &mut [bool],
 ) {
-    let n = xs.len();
-    assert!(
-        ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
-        "batch slices of different lengths"
-    );
+    let n = crate::phantom::checked_batch_len(xs, ys, zs, mu, reachable);
     for i in 0..n {
         let at = field.at(&Point::new(xs[i], ys[i], zs[i]));
         mu[i] = at.mu;

@@ -291,12 +291,7 @@ impl PhantomDevice {
         mu: &mut [f64],
         reachable: &mut [bool],
     ) {
-        let n = xs.len();
-        assert!(
-            ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
-            "batch slices of different lengths"
-        );
-        self.dispatch(Identity, xs, ys, zs, index, &mut Store { mu, reachable });
+        self.batch(Identity, xs, ys, zs, index, mu, reachable);
     }
 
     /// [`PhantomDevice::manipulability_batch`] at the points `mapping(p)`, each coordinate rounded exactly as
@@ -312,11 +307,7 @@ impl PhantomDevice {
         mu: &mut [f64],
         reachable: &mut [bool],
     ) {
-        let n = xs.len();
-        assert!(
-            ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
-            "batch slices of different lengths"
-        );
+        crate::phantom::checked_batch_len(xs, ys, zs, mu, reachable);
         self.dispatch(mapping, xs, ys, zs, index, &mut Store { mu, reachable });
     }
 
@@ -502,6 +493,19 @@ pub(crate) trait Mapping: Copy {
 /// Kinematic-frame input.
 #[derive(Clone, Copy)]
 pub(crate) struct Identity;
+
+/// The common length of the five slices of a batch call.
+///
+/// # Panics
+/// When they differ: a caller's bug, as with slice indexing.
+pub(crate) fn checked_batch_len(xs: &[f64], ys: &[f64], zs: &[f64], mu: &[f64], reachable: &[bool]) -> usize {
+    let n = xs.len();
+    assert!(
+        ys.len() == n && zs.len() == n && mu.len() == n && reachable.len() == n,
+        "batch slices of different lengths"
+    );
+    n
+}
 
 impl Mapping for Identity {
     const IDENTITY: bool = true;
