@@ -131,8 +131,9 @@ def run_sweep_case(case: dict[str, Any]) -> dict[str, Any]:
     ``muplace sweep`` writes for it (``error`` None). Releases the GIL; Ctrl-C stops it with
     ``KeyboardInterrupt``."""
 
-def sweep_result_columns(run: str) -> list[str]:
-    """The result columns of a case of ``run`` (``"optimise"`` or ``"evaluate"``), then ``error``."""
+def sweep_result_columns(run: str, devices: list[str] | None = None) -> list[str]:
+    """The result columns of a case of ``run`` (``"optimise"`` or ``"evaluate"``) whose spec places ``devices``
+    (its ``[[device]]`` names; none for one device), then ``error``."""
 
 def sweep_journal_path(out: str | PathLike[str]) -> str:
     """The journal beside the table ``out``: ``out`` + ``.journal.jsonl``."""

@@ -78,7 +78,7 @@ def error_text(error: BaseException) -> str:
 def failed_row(case: Case, error: BaseException | str) -> Row:
     """The row of a case that failed: its values, every result None, and ``error``."""
     row: Row = {"case": case["case"], "case_id": case["case_id"], **case["values"]}
-    row.update(dict.fromkeys(_muplace.sweep_result_columns(case["run"])))
+    row.update(dict.fromkeys(_muplace.sweep_result_columns(case["run"], case.get("devices"))))
     row["error"] = error if isinstance(error, str) else error_text(error)
     return row
 

@@ -385,3 +385,194 @@ fn the_committed_design_study_is_what_the_code_computes() {
         );
     }
 }
+
+/// Two Omnis, each with a sphere of its own, a table below them and the arm check: the base of the
+/// several-device sweeps. `{tool}` is the instrument's mount position.
+fn two_devices(tool: &str) -> String {
+    format!(
+        r#"clearance = 10.0
+[evaluate]
+resolution = 4.0
+[optimise]
+seed = 0
+budget = 300
+[[device]]
+name = "scope"
+model = "phantom-omni"
+[device.mount]
+position = [-150.0, -100.0, -150.0]
+dof = ["x"]
+bounds = {{ x = [-200.0, -100.0] }}
+[[device]]
+name = "tool"
+model = "phantom-omni"
+[device.mount]
+position = {tool}
+dof = ["x"]
+bounds = {{ x = [100.0, 200.0] }}
+[[part]]
+shape = "sphere"
+radius = 20.0
+position = [-150.0, 0.0, 0.0]
+devices = ["scope"]
+[[part]]
+shape = "sphere"
+radius = 20.0
+position = [150.0, 0.0, 0.0]
+devices = ["tool"]
+[[obstacle]]
+name = "table"
+shape = "box"
+size = [800.0, 20.0, 400.0]
+position = [0.0, -300.0, 0.0]
+[arm_clearance]
+radius = 5.0
+samples = 32
+"#
+    )
+}
+
+/// The number in a table's text cell (NaN for an empty one).
+fn number(cell: &str) -> f64 {
+    cell.parse().unwrap_or(f64::NAN)
+}
+
+#[test]
+fn a_sweep_of_two_devices_has_their_columns_and_each_row_is_muplace_evaluate_of_its_spec() {
+    let dir = tempdir();
+    std::fs::write(dir.path().join("base.toml"), two_devices("[150.0, -100.0, -150.0]"))
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let tools = ["[150.0, -100.0, -150.0]", "[170.0, -90.0, -120.0]", "[-100.0, -100.0, -150.0]"];
+    let sweep = dir.path().join("sweep.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "base = \"base.toml\"\n[sweep]\nrun = \"evaluate\"\n[axes]\n\"device.tool.mount.position\" = [{}]\n",
+            tools.join(", ")
+        ),
+    )
+    .unwrap_or_else(|e| unreachable!("{e}"));
+    let out = dir.path().join("two.parquet");
+    let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&out), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let summary = json(&stdout);
+    let columns: Vec<&str> = summary["columns"].as_array().into_iter().flatten().filter_map(|c| c.as_str()).collect();
+    for c in [
+        "device.tool.mount.position",
+        "objective",
+        "value",
+        "feasible",
+        "message",
+        "clearance_mm",
+        "arm_clearance_mm",
+        "scope.mu_v",
+        "scope.reachable_fraction",
+        "tool.mu_v",
+        "tool.reachable_fraction",
+        "tool.mount_x_mm",
+    ] {
+        assert!(columns.contains(&c), "no column {c}: {columns:?}");
+    }
+    let table = read_parquet(&out);
+    assert_eq!(table.len(), tools.len());
+    // The oracle: `muplace evaluate --json` of the base with the tool's position written in by hand.
+    for (row, tool) in table.iter().zip(tools) {
+        let spec = dir.path().join("one.toml");
+        std::fs::write(&spec, two_devices(tool)).unwrap_or_else(|e| unreachable!("{e}"));
+        let (code, stdout, err) = muplace(&["evaluate", &s(&spec), "--json"]);
+        assert_eq!(code, 0, "{err}");
+        let want = json(&stdout);
+        assert_eq!(number(&row["value"]), want["value"].as_f64().unwrap_or(f64::NAN), "{tool}: {row:?}");
+        assert_eq!(row["feasible"], want["feasible"].to_string(), "{tool}");
+        assert_eq!(row["message"], want["message"].as_str().unwrap_or_default(), "{tool}");
+        assert_eq!(number(&row["clearance_mm"]), want["clearance"]["smallest_mm"].as_f64().unwrap_or(f64::NAN));
+        let arm = want["arm_clearance"]["smallest_mm"].as_f64();
+        assert!(arm.is_none_or(|a| number(&row["arm_clearance_mm"]) == a), "{tool}: {row:?} vs {arm:?}");
+        for (k, name) in ["scope", "tool"].iter().enumerate() {
+            let device = &want["devices"][k];
+            assert_eq!(number(&row[&format!("{name}.mu_v")]), device["mu_v"].as_f64().unwrap_or(f64::NAN));
+            assert_eq!(
+                number(&row[&format!("{name}.reachable_fraction")]),
+                device["reachable_fraction"].as_f64().unwrap_or(f64::NAN)
+            );
+            assert_eq!(
+                number(&row[&format!("{name}.mount_x_mm")]),
+                device["mount"]["origin_mm"][0].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+    }
+    // The third case puts the tool's body into the scope's, and out of reach of its sphere.
+    assert_eq!(table[0]["feasible"], "true", "{:?}", table[0]);
+    assert_eq!(table[2]["feasible"], "false");
+    assert!(table[2]["message"].contains("intersect") && number(&table[2]["clearance_mm"]) < 0.0, "{:?}", table[2]);
+    // An optimise sweep of the base alone: its one row is `muplace optimise` of the base (the same seed).
+    std::fs::write(&sweep, "base = \"base.toml\"\n").unwrap_or_else(|e| unreachable!("{e}"));
+    let out = dir.path().join("optimised.csv");
+    let (code, _, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&out)]);
+    assert_eq!(code, 0, "{err}");
+    let (code, stdout, err) = muplace(&["optimise", &s(&dir.path().join("base.toml")), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let want = json(&stdout);
+    let table = read_parquet_or_csv(&out);
+    assert_eq!(number(&table[0]["value"]), want["value"].as_f64().unwrap_or(f64::NAN), "{:?}", table[0]);
+    assert_eq!(number(&table[0]["evaluations"]), want["optimiser"]["evaluations"].as_f64().unwrap_or(f64::NAN));
+    assert_eq!(
+        number(&table[0]["tool.mount_x_mm"]),
+        want["devices"][1]["mount"]["origin_mm"][0].as_f64().unwrap_or(f64::NAN)
+    );
+}
+
+/// A CSV table whose text fields may be quoted (RFC 4180), as rows of column → text.
+fn read_parquet_or_csv(path: &Path) -> Table {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| unreachable!("{}: {e}", path.display()));
+    let mut records: Vec<Vec<String>> = vec![];
+    let (mut field, mut record, mut quoted) = (String::new(), vec![], false);
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                field.push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => record.push(std::mem::take(&mut field)),
+            ('\n', false) => {
+                record.push(std::mem::take(&mut field));
+                records.push(std::mem::take(&mut record));
+            }
+            ('\r', false) => {}
+            (c, _) => field.push(c),
+        }
+    }
+    let header = records.first().cloned().unwrap_or_default();
+    records[1..].iter().map(|r| header.iter().cloned().zip(r.iter().cloned()).collect()).collect()
+}
+
+#[test]
+fn a_sweep_key_naming_an_unknown_device_exits_2_with_its_location() {
+    let dir = tempdir();
+    std::fs::write(dir.path().join("base.toml"), two_devices("[150.0, -100.0, -150.0]"))
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let sweep = dir.path().join("sweep.toml");
+    std::fs::write(&sweep, "base = \"base.toml\"\n[axes]\n\"device.scop.mount.position\" = [[0.0, -100.0, -150.0]]\n")
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let (code, _, err) = muplace(&["sweep", &s(&sweep), "--out", "x.parquet"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("sweep.toml:3:1") && err.contains("device.scop.mount.position"), "{err}");
+    assert!(err.contains("no device \"scop\"") && err.contains("\"scope\", \"tool\""), "{err}");
+    // A one-device key (`device` is `device.model`) on two devices: name the device.
+    std::fs::write(&sweep, "base = \"base.toml\"\n[axes]\ndevice = [\"touch\"]\n")
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let (code, _, err) = muplace(&["sweep", &s(&sweep), "--out", "x.parquet"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("sweep.toml:3:1") && err.contains("device.scope.model"), "{err}");
+    // By name and by number, a device's model can be swept.
+    std::fs::write(
+        &sweep,
+        "base = \"base.toml\"\n[sweep]\nrun = \"evaluate\"\n[axes]\n\"device.tool.model\" = [\"phantom-omni\", \"touch\"]\n",
+    )
+    .unwrap_or_else(|e| unreachable!("{e}"));
+    let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", "x.parquet", "--dry-run", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(json(&stdout)["cases"].as_array().map(Vec::len), Some(2), "{stdout}");
+}

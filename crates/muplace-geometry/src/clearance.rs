@@ -13,10 +13,12 @@
 //! a mesh obstacle (whose surface it does not touch) counts as overlapping too. [`Scene::arm_clearance`] puts
 //! a device's links, as capsules of a given radius, at the inverse-kinematics pose of each reachable sample
 //! point and reports their smallest distance to the obstacles and to the other devices' bodies (never to the
-//! device's own body, which its first link starts inside).
+//! device's own body, which its first link starts inside); [`Scene::arm_clearance_at`] does so with the devices
+//! at candidate mounts and, for a search, measures only what could fall short of a required distance
+//! ([`ArmQuery`]).
 
 use nalgebra::{Isometry3, Point3};
-use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::math::{Pose, Rot3, Vector as PVector};
 use parry3d_f64::query;
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, Shape as ParryShape, SharedShape};
@@ -60,6 +62,34 @@ pub struct ArmClearance {
     pub intersecting: bool,
     /// How many sample points were reachable and so checked.
     pub points_checked: usize,
+    /// How many of them put the arm closer than [`ArmQuery::required_mm`] to something (or overlapping it).
+    pub blocked: usize,
+}
+
+/// How [`Scene::arm_clearance_at`] measures an arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmQuery {
+    /// The radius of every link's capsule, mm (> 0).
+    pub radius_mm: f64,
+    /// The distance the arm must keep, mm (≥ 0): a sample whose arm comes closer, or overlaps, is `blocked`.
+    pub required_mm: f64,
+    /// Distances beyond this are not measured (their pairs are ruled out by bounding boxes alone), so
+    /// `smallest_mm` is exact only up to it and `f64::INFINITY` beyond: `f64::INFINITY` for an exact report,
+    /// `required_mm` for a search's constraint, which needs only what falls short.
+    pub cutoff_mm: f64,
+}
+
+impl ArmQuery {
+    /// An exact query: capsules of `radius_mm`, `blocked` below `required_mm`, every distance measured.
+    ///
+    /// ```
+    /// let q = muplace_geometry::clearance::ArmQuery::exact(8.0, 0.0);
+    /// assert!(q.cutoff_mm.is_infinite());
+    /// ```
+    #[must_use]
+    pub fn exact(radius_mm: f64, required_mm: f64) -> Self {
+        Self { radius_mm, required_mm, cutoff_mm: f64::INFINITY }
+    }
 }
 
 /// One solid, its parry shape built once.
@@ -440,6 +470,7 @@ impl Scene {
     /// sample the device reaches (within its joint limits), its links ([`Device::linkage_reaching`]) become
     /// capsules of `radius_mm` and are measured against every obstacle and every other device's body.
     /// `device` is the device whose body was added under `device_name` (the scene keeps shapes, not devices).
+    /// Every device stands at its own mount; [`Scene::arm_clearance_at`] takes others.
     ///
     /// # Errors
     /// [`GeometryError::UnknownSceneDevice`] when the scene has no device `device_name`;
@@ -451,20 +482,72 @@ impl Scene {
         samples: &[Point],
         radius_mm: f64,
     ) -> Result<ArmClearance, GeometryError> {
-        if !(radius_mm.is_finite() && radius_mm > 0.0) {
-            return Err(GeometryError::NotPositive { key: "arm_radius", value: radius_mm });
-        }
         let own = self.device_index(device_name).ok_or_else(|| GeometryError::UnknownSceneDevice {
             name: device_name.to_owned(),
             known: self.device_names().join(", "),
         })?;
-        let mount = self.devices[own].mount_iso;
+        let mounts: Vec<Isometry3<f64>> = self.devices.iter().map(|d| d.mount_iso).collect();
+        self.arm_clearance_at(own, device, &mounts, samples, &ArmQuery::exact(radius_mm, 0.0))
+    }
+
+    /// The clearance of device `own`'s arm (its index, as [`Scene::add_device`] returned it) with device `k` at
+    /// `mounts[k]` (devices past the end of `mounts` at their own): as [`Scene::arm_clearance`], measured as
+    /// `query` says. Takes `&self`, so an optimiser calls it from several threads at once.
+    ///
+    /// ```
+    /// use muplace_geometry::clearance::{ArmQuery, Scene};
+    /// use muplace_geometry::{Point, Shape};
+    /// use nalgebra::Isometry3;
+    /// let omni = muplace_core::PhantomDevice::omni();
+    /// let mut scene = Scene::new();
+    /// let scope = scene.add_device("scope", &[], &Isometry3::identity())?;
+    /// // A ball around a tip the device reaches: the rod ends inside it.
+    /// scene.add_obstacle("ball", &Shape::sphere(10.0)?, &Isometry3::translation(0.0, 40.0, 180.0))?;
+    /// let tip = [Point::new(0.0, 40.0, 180.0)];
+    /// let query = ArmQuery::exact(5.0, 0.0);
+    /// let here = scene.arm_clearance_at(scope, &omni, &[Isometry3::identity()], &tip, &query)?;
+    /// assert_eq!((here.points_checked, here.blocked, here.intersecting), (1, 1, true));
+    /// // Mounted 400 mm to the side, the device does not reach the tip: nothing is checked.
+    /// let aside = scene.arm_clearance_at(scope, &omni, &[Isometry3::translation(400.0, 0.0, 0.0)], &tip, &query)?;
+    /// assert_eq!((aside.points_checked, aside.blocked), (0, 0));
+    /// # Ok::<(), muplace_geometry::GeometryError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`GeometryError::UnknownSceneDevice`] for an index past the last device; [`GeometryError::NotPositive`]
+    /// (`arm_radius`) for a radius that is not a positive finite number; [`GeometryError::NotFinite`] for a
+    /// mount that is not finite.
+    pub fn arm_clearance_at(
+        &self,
+        own: usize,
+        device: &dyn Device,
+        mounts: &[Isometry3<f64>],
+        samples: &[Point],
+        query: &ArmQuery,
+    ) -> Result<ArmClearance, GeometryError> {
+        let radius_mm = query.radius_mm;
+        if !(radius_mm.is_finite() && radius_mm > 0.0) {
+            return Err(GeometryError::NotPositive { key: "arm_radius", value: radius_mm });
+        }
+        if own >= self.devices.len() {
+            return Err(GeometryError::UnknownSceneDevice {
+                name: format!("#{own}"),
+                known: self.device_names().join(", "),
+            });
+        }
+        let mount_of = |k: usize| mounts.get(k).copied().unwrap_or(self.devices[k].mount_iso);
+        let mount = mount_of(own);
         // Everything the arm is measured against, placed once: the obstacles, then the other devices' solids.
         let mut targets: Vec<(Placed<'_>, &str)> =
             self.obstacles.iter().map(|o| (o.solid.placed(&Pose::IDENTITY), o.name.as_str())).collect();
-        for (_, other) in self.devices.iter().enumerate().filter(|(j, _)| *j != own) {
-            targets.extend(other.solids.iter().map(|s| (s.placed(&other.mount), other.name.as_str())));
+        for (j, other) in self.devices.iter().enumerate().filter(|(j, _)| *j != own) {
+            let pose = pose_of(&mount_of(j))?;
+            targets.extend(other.solids.iter().map(|s| (s.placed(&pose), other.name.as_str())));
         }
+        pose_of(&mount)?;
+        // One box around every target: a capsule farther from it than the cutoff and the requirement needs no
+        // pair measured.
+        let all = targets.iter().map(|(t, _)| t.aabb).reduce(|a, b| a.merged(&b));
         let mut result = ArmClearance {
             smallest_mm: f64::INFINITY,
             against: String::new(),
@@ -472,6 +555,7 @@ impl Scene {
             link: 0,
             intersecting: false,
             points_checked: 0,
+            blocked: 0,
         };
         let mut best_target: &str = "";
         for (k, sample) in samples.iter().enumerate() {
@@ -480,6 +564,7 @@ impl Scene {
                 continue;
             }
             result.points_checked += 1;
+            let mut blocked = false;
             for (l, [a, b]) in device.linkage_reaching(&local).iter().enumerate() {
                 let (a, b) = (mount * a, mount * b);
                 let (a, b) = (PVector::new(a.x, a.y, a.z), PVector::new(b.x, b.y, b.z));
@@ -492,14 +577,22 @@ impl Scene {
                     inner: (a + b) / 2.0,
                     mesh: false,
                 };
+                // A pair is measured when it could overlap, fall short of the requirement, or beat the smallest
+                // distance so far within the cutoff.
+                let needed = |gap: f64, smallest: f64| {
+                    gap <= 0.0 || gap < query.required_mm || gap < smallest.min(query.cutoff_mm)
+                };
+                if all.is_none_or(|all| !needed(aabb_gap(&arm.aabb, &all), result.smallest_mm)) {
+                    continue;
+                }
                 for (target, name) in &targets {
-                    let gap = aabb_gap(&arm.aabb, &target.aabb);
-                    if gap > 0.0 && gap >= result.smallest_mm {
+                    if !needed(aabb_gap(&arm.aabb, &target.aabb), result.smallest_mm) {
                         continue;
                     }
                     let (d, _) = pair_distance(&arm, target);
                     result.intersecting |= d <= 0.0;
-                    if d < result.smallest_mm {
+                    blocked |= d <= 0.0 || d < query.required_mm;
+                    if d < result.smallest_mm && d <= query.cutoff_mm {
                         result.smallest_mm = d;
                         result.point_index = Some(k);
                         result.link = l;
@@ -507,6 +600,7 @@ impl Scene {
                     }
                 }
             }
+            result.blocked += usize::from(blocked);
         }
         best_target.clone_into(&mut result.against);
         Ok(result)

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use muplace_spec::{Cell, GenerationRecord, Sweep, SweepCase, SweepRun, result_columns};
+use muplace_spec::{Cell, Sweep, SweepCase, SweepRun};
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -28,8 +28,8 @@ pub(crate) fn cell_object(py: Python<'_>, cell: &Cell) -> PyResult<Py<PyAny>> {
 }
 
 /// The cases of a sweep file's text as dicts: `case` (number from 0), `case_id`, `name`, `run`, `values` (the
-/// varied keys, in column order, None where a case does not set one), `spec` (the case's spec TOML) and
-/// `base_dir`. `base_dir` is the folder that a `base` path is relative to (default: the current folder).
+/// varied keys, in column order, None where a case does not set one), `spec` (the case's spec TOML), `base_dir`
+/// and `devices` (the names of its `[[device]]` entries; empty for one device). `base_dir` is the folder that a `base` path is relative to (default: the current folder).
 #[pyfunction]
 #[pyo3(signature = (text, base_dir = None, name = "<string>"))]
 pub fn expand_sweep(py: Python<'_>, text: &str, base_dir: Option<PathBuf>, name: &str) -> PyResult<Vec<Py<PyDict>>> {
@@ -51,6 +51,7 @@ pub fn expand_sweep(py: Python<'_>, text: &str, base_dir: Option<PathBuf>, name:
             d.set_item("values", values)?;
             d.set_item("spec", &case.spec_toml)?;
             d.set_item("base_dir", case.base_dir.display().to_string())?;
+            d.set_item("devices", &case.devices)?;
             Ok(d.unbind())
         })
         .collect()
@@ -76,12 +77,17 @@ pub fn run_sweep_case(py: Python<'_>, case: &Bound<'_, PyDict>) -> PyResult<Py<P
     let base_dir: PathBuf = item(case, "base_dir")?.extract()?;
     let values = item(case, "values")?;
     let values = values.cast::<PyDict>().map_err(|_| PyTypeError::new_err("the case's `values` must be a dict"))?;
-    let sweep_case = SweepCase { index, id: id.clone(), name, run, values: Vec::new(), spec_toml, base_dir };
+    // A case dict of an older muplace has no `devices`: a one-device case (a spec with several is refused by run).
+    let devices: Vec<String> = match case.get_item("devices")? {
+        Some(d) => d.extract()?,
+        None => Vec::new(),
+    };
+    let sweep_case = SweepCase { index, id: id.clone(), name, run, values: Vec::new(), spec_toml, base_dir, devices };
     let cancel = Arc::new(AtomicBool::new(false));
     let mut failure: Option<PyErr> = None;
     let mut last_attach = Instant::now();
     let outcome = py.detach(|| {
-        let mut observe = |_: &GenerationRecord| -> ControlFlow<()> {
+        let mut observe = |_: usize| -> ControlFlow<()> {
             if last_attach.elapsed() < ATTACH_INTERVAL {
                 return ControlFlow::Continue(());
             }
@@ -107,7 +113,7 @@ pub fn run_sweep_case(py: Python<'_>, case: &Bound<'_, PyDict>) -> PyResult<Py<P
     for (key, value) in values.iter() {
         row.set_item(key, value)?;
     }
-    for (column, cell) in result_columns(run).iter().zip(&cells) {
+    for (column, cell) in sweep_case.result_columns().iter().zip(&cells) {
         row.set_item(&column.name, cell_object(py, cell)?)?;
     }
     row.set_item(muplace_spec::ERROR_COLUMN, py.None())?;

@@ -170,7 +170,8 @@ impl SweepStore {
         let error = row.get_item(muplace_spec::ERROR_COLUMN)?.filter(|e| !e.is_none());
         let outcome = match error {
             Some(e) => Err(e.str()?.to_string()),
-            None => Ok(result_columns(case.run)
+            None => Ok(case
+                .result_columns()
                 .iter()
                 .map(|c| {
                     let value = row.get_item(&c.name)?.ok_or_else(|| {
@@ -216,12 +217,15 @@ impl SweepStore {
     }
 }
 
-/// The result columns of a case of `run` (`"optimise"` or `"evaluate"`), then `error`: the keys a row has after
-/// `case`, `case_id` and the varied keys.
+/// The result columns of a case of `run` (`"optimise"` or `"evaluate"`) whose spec places `devices` (the names
+/// of its `[[device]]` entries; none for a one-device spec), then `error`: the keys a row has after `case`,
+/// `case_id` and the varied keys.
 #[pyfunction]
-pub fn sweep_result_columns(run: &str) -> PyResult<Vec<String>> {
+#[pyo3(signature = (run, devices = None))]
+pub fn sweep_result_columns(run: &str, devices: Option<Vec<String>>) -> PyResult<Vec<String>> {
     let run: SweepRun = run.parse().map_err(PyValueError::new_err)?;
-    let mut names: Vec<String> = result_columns(run).into_iter().map(|c| c.name).collect();
+    let mut names: Vec<String> =
+        result_columns(run, &devices.unwrap_or_default()).into_iter().map(|c| c.name).collect();
     names.push(muplace_spec::ERROR_COLUMN.to_owned());
     Ok(names)
 }

@@ -51,8 +51,9 @@ pub use error::{Location, SpecError};
 pub use map::{BoundsReport, MapReport, MuDistribution};
 pub use mount::MountReport;
 pub use multi::{
-    ClearanceReport, DeviceReport, DeviceSensitivity, DeviceSet, DevicesEvaluationReport, DevicesOptimisationReport,
-    DevicesOptimised, MAX_DEVICES, SpecDevice, objective_name,
+    ArmCheck, ArmClearanceReport, ClearanceReport, DEFAULT_ARM_SAMPLES, DeviceReport, DeviceSensitivity, DeviceSet,
+    DevicesEvaluationReport, DevicesOptimisationReport, DevicesOptimised, MAX_ARM_SAMPLES, MAX_DEVICES, SpecDevice,
+    objective_name,
 };
 pub use muplace_optim::{GenerationRecord, MountsRecord};
 pub use options::{MAX_BANDS, MAX_BUDGET, Setting};
@@ -69,6 +70,6 @@ pub use sample_cache::{CAPACITY as SAMPLE_CACHE_CAPACITY, MAX_SAMPLES as SAMPLE_
 pub use spec::{DOF_NAMES, EvaluateSettings, OptimiseSettings, Spec};
 pub use sweep::{
     Cell, Column, ColumnKind, DEFAULT_SWEEP_BUDGET, ERROR_COLUMN, JsonRow, MAX_CASES, Sweep, SweepCase, SweepRun,
-    SweepStore, TableFormat, csv_text, journal_path, parquet_bytes, read_csv, read_parquet, result_columns, row_json,
-    table_columns, table_row,
+    SweepStore, TableFormat, csv_text, journal_path, objective_column, parquet_bytes, read_csv, read_parquet,
+    result_columns, row_json, table_columns, table_row,
 };

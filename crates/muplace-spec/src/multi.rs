@@ -5,22 +5,24 @@
 //! Device k sees its parts at the placement `mount_k⁻¹` ([`Placement::of_mount`]) and scores μ_v over them as a
 //! one-device spec would; the devices' values combine by the spec's `objective` (the minimum, or a weighted sum).
 //! The search ([`muplace_optim::optimise_mounts`]) moves every device's free mount coordinates together, with each
-//! device's `min_reachable` as a constraint.
+//! device's `min_reachable` as a constraint, and the clearance: between the devices' bodies and the obstacles
+//! (`clearance`) and, with `[arm_clearance]`, of each device's arm posed at a coarse sampling of its parts
+//! ([`ArmCheck`]).
 
 use std::ops::{ControlFlow, Range};
 use std::sync::Arc;
 use std::time::Duration;
 
 use muplace_core::{Device, DirectField, UserFrame};
-use muplace_geometry::clearance::{Clearance, Scene};
-use muplace_geometry::{EffectiveWorkspace, Mode, Part, Placement, SampledWorkspace, evaluate};
+use muplace_geometry::clearance::{ArmClearance, ArmQuery, Clearance, Scene};
+use muplace_geometry::{EffectiveWorkspace, Mode, Part, Placement, Point, SampledWorkspace, evaluate};
 use muplace_optim::{Combine, MountedDevice, MountsProblem, MountsRecord, optimise_mounts, sensitivity};
 use nalgebra::{Isometry3, Translation3};
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 use toml::de::DeValue;
 
-use crate::raw::{RawMount, RawSpec, S};
+use crate::raw::{RawArmClearance, RawMount, RawSpec, S};
 use crate::run::Samplings;
 use crate::spec::{DOF_NAMES, Reader};
 use crate::{
@@ -30,6 +32,25 @@ use crate::{
 
 /// The most devices a spec may place (each one multiplies the search's work).
 pub const MAX_DEVICES: usize = 6;
+
+/// EW points per device at which `[arm_clearance]` poses the arm, unless its `samples` says otherwise.
+pub const DEFAULT_ARM_SAMPLES: usize = 64;
+
+/// The most EW points per device `[arm_clearance] samples` may ask for: every evaluation of the search poses
+/// the arm at each of them.
+pub const MAX_ARM_SAMPLES: usize = 1000;
+
+/// `[arm_clearance]`: each device's links, as capsules, at the inverse-kinematics pose of a coarse sampling of
+/// its parts, must keep clear of the obstacles and the other devices' bodies (docs/model.md#clearance).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmCheck {
+    /// The capsules' radius, mm.
+    pub radius_mm: f64,
+    /// The distance the arms must keep, mm (0: they must only not intersect).
+    pub required_mm: f64,
+    /// EW points per device at which the arm is posed (at most).
+    pub samples: usize,
+}
 
 /// One `[[device]]` entry: a device, where it stands and what the optimiser may change.
 #[derive(Debug, Clone)]
@@ -66,6 +87,8 @@ pub struct DeviceSet {
     pub obstacles: Vec<Part>,
     /// The devices' collision bodies at the spec's mounts and the obstacles, their shapes built once.
     pub scene: Scene,
+    /// The check of the devices' arms (`[arm_clearance]`), if the spec asks for it.
+    pub arm: Option<ArmCheck>,
 }
 
 /// The clearance scene of `devices` (each its collision body at its mount) and `obstacles`.
@@ -115,6 +138,9 @@ impl Reader<'_> {
         }
         if let Some(v) = raw.obstacle.first() {
             return Err(self.invalid(v.span(), "obstacle[1]", format!("[[obstacle]] {why}")));
+        }
+        if let Some(v) = &raw.arm_clearance {
+            return Err(self.invalid(v.span(), "arm_clearance", format!("[arm_clearance] {why}")));
         }
         for (i, part) in raw.part.iter().enumerate() {
             if let Some(v) = &part.get_ref().devices {
@@ -401,7 +427,54 @@ impl Reader<'_> {
             obstacles.push(part);
         }
         let scene = scene_of(&out, &obstacles).map_err(|e| self.spec_error(format!("the clearance check: {e}")))?;
-        Ok(DeviceSet { devices: out, objective, clearance_mm, obstacles, scene })
+        let arm = raw.arm_clearance.as_ref().map(|a| self.arm_check(a)).transpose()?;
+        Ok(DeviceSet { devices: out, objective, clearance_mm, obstacles, scene, arm })
+    }
+
+    /// `[arm_clearance]`: its radius (required), clearance and samples.
+    fn arm_check(&self, raw: &S<RawArmClearance>) -> Result<ArmCheck, SpecError> {
+        let a = raw.get_ref();
+        let Some(radius) = &a.radius else {
+            return Err(self.invalid(
+                raw.span(),
+                "arm_clearance",
+                "needs `radius`: the radius, mm, of the capsules that stand for the devices' links (the \
+                 catalogue gives no link thickness), e.g. [arm_clearance] radius = 10.0",
+            ));
+        };
+        let radius_mm = self.positive(radius, "arm_clearance.radius")?;
+        let required_mm = match &a.clearance {
+            None => 0.0,
+            Some(v) => {
+                let c = *v.get_ref();
+                if !(c.is_finite() && c >= 0.0) {
+                    return Err(self.invalid(
+                        v.span(),
+                        "arm_clearance.clearance",
+                        format!("must be a finite distance ≥ 0 mm, found {c}"),
+                    ));
+                }
+                c
+            }
+        };
+        let samples = match &a.samples {
+            None => DEFAULT_ARM_SAMPLES,
+            Some(v) => match usize::try_from(*v.get_ref()) {
+                Ok(n) if (1..=MAX_ARM_SAMPLES).contains(&n) => n,
+                _ => {
+                    return Err(self.invalid(
+                        v.span(),
+                        "arm_clearance.samples",
+                        format!(
+                            "must be a whole number of EW points in [1, {MAX_ARM_SAMPLES}] (each evaluation of the \
+                             search poses every device's arm at each), found {}",
+                            v.get_ref()
+                        ),
+                    ));
+                }
+            },
+        };
+        Ok(ArmCheck { radius_mm, required_mm, samples })
     }
 
     /// A device's `mount` table: its pose, free degrees of freedom and bounds.
@@ -511,8 +584,37 @@ pub struct DevicesEvaluationReport {
     pub message: Option<String>,
     /// The smallest clearance found and between which bodies (null without bodies to check).
     pub clearance: Option<ClearanceReport>,
+    /// The check of the devices' arms (null without `[arm_clearance]`).
+    pub arm_clearance: Option<ArmClearanceReport>,
     /// Per device.
     pub devices: Vec<DeviceReport>,
+}
+
+/// The check of the devices' arms (`[arm_clearance]`): their links as capsules at the inverse-kinematics pose
+/// of each EW sample point a device reaches, against the obstacles and the other devices' bodies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmClearanceReport {
+    /// The capsules' radius, mm.
+    pub radius_mm: f64,
+    /// The distance the arms must keep, mm.
+    pub required_mm: f64,
+    /// The smallest distance from an arm to an obstacle or another device's body, mm (0 when one overlaps;
+    /// null when no point was checked or there is nothing to measure against).
+    pub smallest_mm: Option<f64>,
+    /// The device whose arm gave it (null with `smallest_mm`).
+    pub device: Option<String>,
+    /// The obstacle or device it was measured to.
+    pub against: Option<String>,
+    /// The EW point (simulator frame, mm) whose pose gave it.
+    pub point_mm: Option<[f64; 3]>,
+    /// Whether some arm overlaps something at some point.
+    pub intersecting: bool,
+    /// Points, over all devices, at which an arm comes closer than `required_mm` (or overlaps).
+    pub blocked: usize,
+    /// Points, over all devices, that their device reaches and so were checked.
+    pub points_checked: usize,
+    /// Points posed, over all devices (the check's samples of each device's parts, reached or not).
+    pub samples: usize,
 }
 
 /// μ_v of one device after small moves of its optimum.
@@ -578,6 +680,105 @@ impl DeviceSet {
     }
 }
 
+/// The arms' check at `mounts`: each device's arm at its points (`points[k]`, simulator frame), measured as
+/// `query_of` says for the set's check. `None` without `[arm_clearance]`.
+fn arm_clearances(
+    set: &DeviceSet,
+    points: &[Vec<Point>],
+    mounts: &[Isometry3<f64>],
+    exact: bool,
+) -> Option<Vec<Result<ArmClearance, muplace_geometry::GeometryError>>> {
+    let arm = set.arm?;
+    let query = ArmQuery {
+        radius_mm: arm.radius_mm,
+        required_mm: arm.required_mm,
+        cutoff_mm: if exact { f64::INFINITY } else { arm.required_mm },
+    };
+    Some(
+        set.devices
+            .iter()
+            .enumerate()
+            .map(|(k, d)| set.scene.arm_clearance_at(k, d.device.as_ref(), mounts, &points[k], &query))
+            .collect(),
+    )
+}
+
+/// The violation of the arms' check: per device, the fraction of its checked points whose arm falls short of the
+/// requirement plus the shortfall at the worst one (in [`CLEARANCE_SCALE_MM`]); a failed query (a mount that
+/// is not finite) counts [`MAX_CLEARANCE_VIOLATION`].
+fn arm_violation(arms: &[Result<ArmClearance, muplace_geometry::GeometryError>], required_mm: f64) -> f64 {
+    arms.iter()
+        .map(|a| match a {
+            Ok(a) if a.blocked == 0 => 0.0,
+            Ok(a) => {
+                let fraction = a.blocked as f64 / a.points_checked.max(1) as f64;
+                let shortfall = if a.smallest_mm.is_finite() { (required_mm - a.smallest_mm).max(0.0) } else { 0.0 };
+                fraction + shortfall / CLEARANCE_SCALE_MM
+            }
+            Err(_) => MAX_CLEARANCE_VIOLATION,
+        })
+        .sum()
+}
+
+/// The report of the arms' check (exact queries), and the message when it fails.
+fn arm_report(
+    set: &DeviceSet,
+    points: &[Vec<Point>],
+    arms: &[Result<ArmClearance, muplace_geometry::GeometryError>],
+) -> (Option<ArmClearanceReport>, Option<String>) {
+    let Some(arm) = set.arm else { return (None, None) };
+    let mut report = ArmClearanceReport {
+        radius_mm: arm.radius_mm,
+        required_mm: arm.required_mm,
+        smallest_mm: None,
+        device: None,
+        against: None,
+        point_mm: None,
+        intersecting: false,
+        blocked: 0,
+        points_checked: 0,
+        samples: points.iter().map(Vec::len).sum(),
+    };
+    let mut failed = None;
+    for (k, a) in arms.iter().enumerate() {
+        let a = match a {
+            Ok(a) => a,
+            Err(e) => {
+                failed = Some(format!("the arm of device \"{}\" could not be checked: {e}", set.devices[k].name));
+                continue;
+            }
+        };
+        report.intersecting |= a.intersecting;
+        report.blocked += a.blocked;
+        report.points_checked += a.points_checked;
+        if a.smallest_mm.is_finite() && report.smallest_mm.is_none_or(|s| a.smallest_mm < s) {
+            report.smallest_mm = Some(a.smallest_mm);
+            report.device = Some(set.devices[k].name.clone());
+            report.against = Some(a.against.clone());
+            report.point_mm = a.point_index.and_then(|i| points[k].get(i)).map(|p| [p.x, p.y, p.z]);
+        }
+    }
+    let message = failed.or_else(|| {
+        (report.blocked > 0).then(|| {
+            let what = if report.intersecting {
+                "passes through".to_owned()
+            } else {
+                format!("comes within {:.1} mm of", report.smallest_mm.unwrap_or(0.0))
+            };
+            format!(
+                "the arm of {} {what} {} (at {} of {} reached EW points), and must keep {:.1} mm clear \
+                 ([arm_clearance])",
+                report.device.as_deref().unwrap_or("a device"),
+                report.against.as_deref().unwrap_or("something"),
+                report.blocked,
+                report.points_checked,
+                report.required_mm
+            )
+        })
+    });
+    (Some(report), message)
+}
+
 /// The violation of a clearance report: the shortfall of the required distance, in [`CLEARANCE_SCALE_MM`];
 /// intersecting bodies count at least [`MIN_OVERLAP_VIOLATION`] (a solid inside a mesh has no depth).
 fn clearance_violation(c: &ClearanceReport) -> f64 {
@@ -595,6 +796,8 @@ const MAX_CLEARANCE_VIOLATION: f64 = 1e6;
 struct Prepared {
     /// At the run's resolution, per device.
     fine: Vec<Arc<SampledWorkspace>>,
+    /// The EW points of the arms' check, per device (simulator frame; empty without `[arm_clearance]`).
+    arm_points: Vec<Vec<Point>>,
     /// The search's medium and coarse samplings, per device (empty for an evaluation).
     coarser: Vec<(Arc<SampledWorkspace>, Arc<SampledWorkspace>)>,
     fields: Vec<DirectField<Arc<dyn Device>>>,
@@ -609,6 +812,18 @@ impl Spec {
                       (several devices are [[device]] entries, docs/spec-format.md#several-devices)"
                 .to_owned(),
         })
+    }
+
+    /// The names of the spec's `[[device]]` entries, in order; empty for a one-device spec.
+    ///
+    /// ```
+    /// let spec = muplace_spec::Spec::from_toml("[[part]]\nshape = \"sphere\"\nradius = 20.0\n", "s.toml", ".".as_ref())?;
+    /// assert!(spec.device_names().is_empty());
+    /// # Ok::<(), muplace_spec::SpecError>(())
+    /// ```
+    #[must_use]
+    pub fn device_names(&self) -> Vec<String> {
+        self.devices.as_ref().map_or_else(Vec::new, |set| set.devices.iter().map(|d| d.name.clone()).collect())
     }
 
     /// The refusal of a one-device run on a spec with several devices.
@@ -651,7 +866,8 @@ impl Spec {
         index: muplace_core::ManipulabilityIndex,
         search: bool,
     ) -> Result<Prepared, SpecError> {
-        let mut prepared = Prepared { fine: Vec::new(), coarser: Vec::new(), fields: Vec::new() };
+        let mut prepared =
+            Prepared { fine: Vec::new(), arm_points: Vec::new(), coarser: Vec::new(), fields: Vec::new() };
         for d in &set.devices {
             if search {
                 let Samplings { fine, medium, coarse } = self.samplings(&d.workspace, resolution)?;
@@ -661,8 +877,32 @@ impl Spec {
                 prepared.fine.push(self.sampled_of(&d.workspace, resolution, true)?);
             }
             prepared.fields.push(DirectField::new(d.device.clone(), UserFrame::default(), index));
+            let points = match set.arm {
+                Some(arm) => {
+                    self.arm_points(d, prepared.fine.last().map_or(0.0, |f| f.volume_mm3()), resolution, arm)?
+                }
+                None => Vec::new(),
+            };
+            prepared.arm_points.push(points);
         }
         Ok(prepared)
+    }
+
+    /// The EW points at which the arms' check poses device `d`'s arm: its parts (of volume `volume_mm3`)
+    /// sampled at the spacing that gives about `arm.samples` points (never finer than the run's `resolution`),
+    /// thinned evenly to at most that many; simulator frame.
+    fn arm_points(
+        &self,
+        d: &SpecDevice,
+        volume_mm3: f64,
+        resolution: f64,
+        arm: ArmCheck,
+    ) -> Result<Vec<Point>, SpecError> {
+        let spacing = (volume_mm3 / arm.samples as f64).cbrt().max(resolution);
+        let sampled = self.sampled_of(&d.workspace, spacing, false)?;
+        let step = sampled.len().div_ceil(arm.samples).max(1);
+        let centroid = sampled.centroid();
+        Ok((0..sampled.len()).step_by(step).map(|i| centroid + sampled.relative(i)).collect())
     }
 
     /// The report of the devices at `mounts`.
@@ -706,6 +946,8 @@ impl Spec {
             });
         }
         let clearance = set.clearance_check().map(|check| check(mounts));
+        let arms = arm_clearances(set, &prepared.arm_points, mounts, true).unwrap_or_default();
+        let (arm_clearance, arm_problem) = arm_report(set, &prepared.arm_points, &arms);
         if let Some(c) = &clearance
             && clearance_violation(c) > 0.0
         {
@@ -721,6 +963,7 @@ impl Spec {
                 )
             });
         }
+        problems.extend(arm_problem);
         let values: Vec<f64> = devices.iter().map(|d| d.evaluation.mu_v).collect();
         let weights: Vec<f64> = devices.iter().map(|d| d.weight).collect();
         DevicesEvaluationReport {
@@ -729,6 +972,7 @@ impl Spec {
             feasible: problems.is_empty(),
             message: if problems.is_empty() { None } else { Some(format!("not feasible: {}", problems.join("; "))) },
             clearance,
+            arm_clearance,
             devices,
         }
     }
@@ -826,8 +1070,16 @@ impl Spec {
             })
             .collect();
         let check = set.clearance_check();
-        let constraint =
-            check.as_ref().map(|check| move |mounts: &[Isometry3<f64>]| clearance_violation(&check(mounts)));
+        let arm_points = &prepared.arm_points;
+        let constraint = (check.is_some() || set.arm.is_some()).then(|| {
+            let check = check.as_ref();
+            move |mounts: &[Isometry3<f64>]| {
+                let bodies = check.map_or(0.0, |check| clearance_violation(&check(mounts)));
+                let arms = arm_clearances(set, arm_points, mounts, false)
+                    .map_or(0.0, |arms| arm_violation(&arms, set.arm.map_or(0.0, |a| a.required_mm)));
+                bodies + arms
+            }
+        });
         let problem = MountsProblem {
             devices,
             combine: set.objective,

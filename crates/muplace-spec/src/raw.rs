@@ -23,6 +23,21 @@ pub(crate) struct RawSpec {
     /// Solids the devices must keep clear of (specs with `[[device]]` only).
     #[serde(default)]
     pub obstacle: Vec<S<RawPart>>,
+    /// The check of the devices' arms against the obstacles and the other devices' bodies (specs with
+    /// `[[device]]` only).
+    pub arm_clearance: Option<S<RawArmClearance>>,
+}
+
+/// `[arm_clearance]`: the devices' links as capsules at the inverse-kinematics pose of EW samples.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawArmClearance {
+    /// The capsules' radius, mm (required: the catalogue gives no link thickness).
+    pub radius: Option<S<f64>>,
+    /// The distance the arms must keep, mm (default 0: they must only not intersect).
+    pub clearance: Option<S<f64>>,
+    /// EW points per device at which the arm is posed (default [`crate::multi::DEFAULT_ARM_SAMPLES`]).
+    pub samples: Option<S<i64>>,
 }
 
 #[derive(Debug, Deserialize)]

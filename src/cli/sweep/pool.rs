@@ -133,9 +133,11 @@ fn case_error(case: &SweepCase, e: &SpecError) -> String {
 
 fn mu_v_message(columns: &[Column], row: &[Cell]) -> String {
     let at = |name: &str| columns.iter().position(|c| c.name == name).and_then(|i| row.get(i));
-    match (at("mu_v"), at("feasible")) {
+    let objective = muplace_spec::objective_column(columns);
+    let label = if objective == "mu_v" { "μ_v" } else { "value" };
+    match (at(objective), at("feasible")) {
         (Some(Cell::Float(mu)), Some(Cell::Bool(feasible))) => {
-            format!("μ_v {mu:.4}{}", if *feasible { "" } else { " (infeasible)" })
+            format!("{label} {mu:.4}{}", if *feasible { "" } else { " (infeasible)" })
         }
         _ => String::new(),
     }

@@ -70,8 +70,11 @@ pub(super) struct Summary<'a> {
 
 pub(super) fn summary(s: &Summary<'_>) -> Result<(), Failure> {
     let at = |name: &str| s.columns.iter().position(|c| c.name == name);
-    let mu =
-        |row: &Vec<Cell>| at("mu_v").and_then(|i| if let Some(Cell::Float(v)) = row.get(i) { Some(*v) } else { None });
+    // μ_v for one device, the combined `value` of several.
+    let objective = muplace_spec::objective_column(s.columns);
+    let mu = |row: &Vec<Cell>| {
+        at(objective).and_then(|i| if let Some(Cell::Float(v)) = row.get(i) { Some(*v) } else { None })
+    };
     let feasible = |row: &Vec<Cell>| at("feasible").is_some_and(|i| row.get(i) == Some(&Cell::Bool(true)));
     let any_feasible = s.rows.iter().any(feasible);
     let best = s
@@ -120,7 +123,8 @@ pub(super) fn summary(s: &Summary<'_>) -> Result<(), Failure> {
             .collect();
         let _ = writeln!(
             text,
-            "best μ_v {:.4}{} at case {case}{}{}",
+            "best {} {:.4}{} at case {case}{}{}",
+            if objective == "mu_v" { "μ_v" } else { "value" },
             mu(row).unwrap_or(f64::NAN),
             if feasible(row) { "" } else { " (no case is feasible)" },
             if values.is_empty() { "" } else { ": " },

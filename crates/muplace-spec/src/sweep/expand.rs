@@ -11,7 +11,7 @@ use toml::de::{DeTable, DeValue};
 use crate::options::{self, Setting};
 use crate::{Location, SpecError};
 
-use super::keys::{KeyPath, is_custom_device_key, parse_key, set_path};
+use super::keys::{KeyPath, Segment, is_custom_device_key, parse_key, set_path};
 use super::ranges::{as_f64, is_range, looks_like_range, range_values};
 use super::{Cell, Column, ColumnKind, DEFAULT_SWEEP_BUDGET, MAX_CASES, Sweep, SweepCase, SweepRun};
 
@@ -419,7 +419,7 @@ impl Sweep {
         let value_columns = value_columns(&axes, &explicit);
         let no_cases = vec![Vec::new()];
         let explicit_or_one = if explicit.is_empty() { &no_cases } else { &explicit };
-        let mut cases = Vec::with_capacity(total);
+        let mut cases: Vec<SweepCase> = Vec::with_capacity(total);
         for fixed in explicit_or_one {
             for combo in 0..combos {
                 // The axes' values of this combination, first axis slowest.
@@ -442,12 +442,87 @@ impl Sweep {
                     .map(|c| cell(c.kind, chosen.iter().find(|(a, _)| a.key.name == c.name).map(|(_, v)| *v)))
                     .collect();
                 let id = format!("{:016x}", fnv1a(format!("{CASE_ID_SCHEME}\n{}\n{spec_toml}", run.name()).as_bytes()));
-                let case = SweepCase { index, id, name, run, values, spec_toml, base_dir: case_dir.clone() };
-                case.spec()?;
+                let mut case =
+                    SweepCase { index, id, name, run, values, spec_toml, base_dir: case_dir.clone(), devices: vec![] };
+                case.devices = case.spec()?.device_names();
+                if let Some(first) = cases.first()
+                    && first.devices != case.devices
+                {
+                    let at = chosen.first().map_or(0..0, |(a, _)| a.span.clone());
+                    return Err(reader.invalid(
+                        at,
+                        chosen.first().map_or_else(String::new, |(a, _)| a.key.name.clone()),
+                        format!(
+                            "case {index} places the devices [{}] but case 0 places [{}]: the table has columns \
+                             per device, so every case must place the same devices under the same names",
+                            case.devices.join(", "),
+                            first.devices.join(", ")
+                        ),
+                    ));
+                }
                 cases.push(case);
             }
         }
-        Ok(Self { file: file.to_owned(), run, budget, value_columns, cases })
+        let devices = cases.first().map(|c| c.devices.clone()).unwrap_or_default();
+        Ok(Self { file: file.to_owned(), run, budget, value_columns, devices, cases })
+    }
+}
+
+/// Whether `segments` name a device's model: `device.model` or `device[N].model`.
+fn is_model_key(segments: &[Segment]) -> bool {
+    let model = Segment::Key("model".to_owned());
+    match segments {
+        [Segment::Key(d), m] | [Segment::Key(d), Segment::Index(_), m] => d == "device" && *m == model,
+        _ => false,
+    }
+}
+
+/// The segments of `key` with a device named in a base with `[[device]]` entries (`device.scope.mount`) turned
+/// into its index (`device[1].mount`); errors name the base's devices.
+fn device_segments(base: &toml::Table, key: &KeyPath) -> Result<Vec<Segment>, String> {
+    let segments = key.segments.clone();
+    let (Some(toml::Value::Array(entries)), [Segment::Key(first), rest @ ..]) = (base.get("device"), &segments[..])
+    else {
+        return Ok(segments);
+    };
+    if first != "device" {
+        return Ok(segments);
+    }
+    let names: Vec<&str> =
+        entries.iter().filter_map(|e| e.as_table().and_then(|t| t.get("name")).and_then(toml::Value::as_str)).collect();
+    let listed = names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
+    let example = names.first().unwrap_or(&"scope");
+    let tail = |from: usize| {
+        rest[from..]
+            .iter()
+            .map(|s| match s {
+                Segment::Key(k) => format!(".{k}"),
+                Segment::Index(i) => format!("[{i}]"),
+            })
+            .collect::<String>()
+    };
+    match rest.first() {
+        Some(Segment::Key(name)) => match names.iter().position(|n| n == name) {
+            Some(i) => Ok([Segment::Key(first.clone()), Segment::Index(i + 1)]
+                .into_iter()
+                .chain(rest[1..].iter().cloned())
+                .collect()),
+            None if rest.len() == 1 => Err(format!(
+                "the base spec places several devices ({listed}): name the device whose `{name}` this sets, \
+                 e.g. `device.{example}.{name}`, or give its number, `device[1].{name}`"
+            )),
+            None => Err(format!(
+                "the base spec has no device \"{name}\"; its [[device]] entries are {listed}: name one, e.g. \
+                 `device.{example}{}`, or give its number, `device[1]{}`",
+                tail(1),
+                tail(1)
+            )),
+        },
+        Some(Segment::Index(_)) => Ok(segments),
+        None => Err(format!(
+            "the base spec places several devices ({listed}): a case sets one device's keys, e.g. \
+             `device.{example}.model`, not the whole `device`"
+        )),
     }
 }
 
@@ -460,17 +535,27 @@ fn build_case<'a>(
     budget: u64,
 ) -> Result<String, (&'a Assignment, String)> {
     let mut root = toml::Value::Table(base.clone());
-    let mut ordered: Vec<&(&Assignment, &toml::Value)> = chosen.iter().collect();
-    ordered.sort_by_key(|(a, _)| a.key.name != "device.model");
-    for (at, value) in ordered {
-        if at.key.name == "device.model"
-            && value.as_str().is_some_and(|m| muplace_core::family(m).is_err())
-            && let toml::Value::Table(t) = &mut root
-            && let Some(toml::Value::Table(device)) = t.get_mut("device")
-        {
-            device.retain(|k, _| !is_custom_device_key(k));
+    // Device names resolved against the base (`device.scope.…` → `device[1].…`), a device's `model` first.
+    let mut ordered = chosen
+        .iter()
+        .map(|(at, value)| Ok((*at, device_segments(base, &at.key).map_err(|m| (*at, m))?, *value)))
+        .collect::<Result<Vec<_>, _>>()?;
+    ordered.sort_by_key(|(_, segments, _)| !is_model_key(segments));
+    for (at, segments, value) in ordered {
+        if is_model_key(&segments) && value.as_str().is_some_and(|m| muplace_core::family(m).is_err()) {
+            let entry = match (&mut root, segments.get(1)) {
+                (toml::Value::Table(t), Some(Segment::Index(i))) => match t.get_mut("device") {
+                    Some(toml::Value::Array(list)) => list.get_mut(i - 1),
+                    _ => None,
+                },
+                (toml::Value::Table(t), _) => t.get_mut("device"),
+                _ => None,
+            };
+            if let Some(toml::Value::Table(device)) = entry {
+                device.retain(|k, _| !is_custom_device_key(k));
+            }
         }
-        set_path(&mut root, &at.key.segments, "", (*value).clone()).map_err(|m| (*at, m))?;
+        set_path(&mut root, &segments, "", value.clone()).map_err(|m| (at, m))?;
     }
     if let toml::Value::Table(t) = &mut root
         && run == SweepRun::Optimise
@@ -549,7 +634,7 @@ position = [0.0, 100.0, 150.0]
             ok("[axes]\n\"device.l1\" = [100.0, 120.0]\nseed = { from = 0, to = 2 }\n").cases[3].id,
             s.cases[3].id
         );
-        assert_eq!(s.columns().len(), 2 + 2 + result_columns(SweepRun::Optimise).len());
+        assert_eq!(s.columns().len(), 2 + 2 + result_columns(SweepRun::Optimise, &[]).len());
     }
 
     #[test]

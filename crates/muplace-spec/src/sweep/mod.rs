@@ -40,13 +40,13 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use crate::{GenerationRecord, OptimiseOverrides, Spec, SpecError};
+use crate::{OptimiseOverrides, Spec, SpecError};
 
 pub use self::csv::{csv_text, read_csv};
 pub use self::parquet::{parquet_bytes, read_parquet};
 pub use store::{ERROR_COLUMN, JsonRow, SweepStore, TableFormat, journal_path, row_json, table_columns, table_row};
-pub use table::{Cell, Column, ColumnKind, result_columns};
-use table::{count, report_cells};
+pub use table::{Cell, Column, ColumnKind, objective_column, result_columns};
+use table::{count, devices_report_cells, report_cells};
 
 /// `optimise.budget` of every case whose spec sets none: modest, so that a sweep of many cases stays quick
 /// (the optimiser's own default, used by `muplace optimise`, is [`crate::DEFAULT_BUDGET`]).
@@ -104,6 +104,9 @@ pub struct SweepCase {
     pub spec_toml: String,
     /// The folder that mesh and trajectory paths of the spec are relative to.
     pub base_dir: PathBuf,
+    /// The names of its spec's `[[device]]` entries, in order; empty for a one-device spec. They decide the
+    /// case's result columns ([`result_columns`]).
+    pub devices: Vec<String>,
 }
 
 impl SweepCase {
@@ -115,39 +118,76 @@ impl SweepCase {
         Spec::from_toml(&self.spec_toml, &self.name, &self.base_dir)
     }
 
-    /// Run the case: its result cells, in the order of [`result_columns`]. `progress` sees every generation of an
-    /// optimisation; `cancel` stops it early (the result then has `converged = false`: do not keep it).
+    /// The case's result columns: [`result_columns`] of its run and devices.
+    #[must_use]
+    pub fn result_columns(&self) -> Vec<Column> {
+        result_columns(self.run, &self.devices)
+    }
+
+    /// Run the case: its result cells, in the order of [`SweepCase::result_columns`]. `progress` sees the
+    /// evaluations so far after every generation of an optimisation and may stop it; `cancel` stops it early (the
+    /// result then has `converged = false`: do not keep it).
     ///
     /// # Errors
-    /// As [`Spec::optimise`] or [`Spec::evaluate`].
+    /// As [`Spec::optimise`] or [`Spec::evaluate`] (for a spec with several devices, [`Spec::optimise_devices`]
+    /// or [`Spec::evaluate_devices`]); [`SpecError::Spec`] when the spec's devices are not the case's
+    /// [`devices`](SweepCase::devices).
     pub fn run(
         &self,
         cancel: Option<Arc<AtomicBool>>,
-        progress: &mut dyn FnMut(&GenerationRecord) -> ControlFlow<()>,
+        progress: &mut dyn FnMut(usize) -> ControlFlow<()>,
     ) -> Result<Vec<Cell>, SpecError> {
         let spec = self.spec()?;
-        match self.run {
-            SweepRun::Optimise => {
-                let overrides = OptimiseOverrides { cancel, ..OptimiseOverrides::default() };
-                let optimised = spec.optimise(&overrides, progress)?;
+        let names = spec.device_names();
+        if names != self.devices {
+            return Err(SpecError::Spec {
+                file: self.name.clone(),
+                message: format!(
+                    "the case's spec places the devices [{}], but the case was expanded for [{}]: expand the \
+                     sweep again",
+                    names.join(", "),
+                    self.devices.join(", ")
+                ),
+            });
+        }
+        let overrides = OptimiseOverrides { cancel, ..OptimiseOverrides::default() };
+        let optimiser_cells = |o: &crate::OptimiserReport| {
+            [
+                Cell::Int(count(o.evaluations)),
+                Cell::Float(o.seconds),
+                Cell::Int(i64::try_from(o.seed).unwrap_or(i64::MAX)),
+                Cell::Int(count(o.restarts)),
+                Cell::Bool(o.converged),
+            ]
+        };
+        let start = Instant::now();
+        match (self.run, names.is_empty()) {
+            (SweepRun::Optimise, true) => {
+                let optimised = spec.optimise(&overrides, &mut |g| progress(g.evaluations))?;
                 let r = &optimised.report;
                 let mut cells = report_cells(&r.best, r.feasible);
-                let o = &r.optimiser;
-                cells.extend([
-                    Cell::Int(count(o.evaluations)),
-                    Cell::Float(o.seconds),
-                    Cell::Int(i64::try_from(o.seed).unwrap_or(i64::MAX)),
-                    Cell::Int(count(o.restarts)),
-                    Cell::Bool(o.converged),
-                ]);
+                cells.extend(optimiser_cells(&r.optimiser));
                 Ok(cells)
             }
-            SweepRun::Evaluate => {
-                let start = Instant::now();
+            (SweepRun::Optimise, false) => {
+                let optimised = spec.optimise_devices(&overrides, &mut |g| progress(g.evaluations))?;
+                let r = &optimised.report;
+                let mut cells = devices_report_cells(&r.best);
+                cells.extend(optimiser_cells(&r.optimiser));
+                Ok(cells)
+            }
+            (SweepRun::Evaluate, true) => {
                 let report = spec.evaluate(&crate::EvaluateOverrides::default())?;
                 let seconds = start.elapsed().as_secs_f64();
                 let feasible = report.reachable_fraction >= spec.optimise.min_reachable;
                 let mut cells = report_cells(&report, feasible);
+                cells.extend([Cell::Int(1), Cell::Float(seconds)]);
+                Ok(cells)
+            }
+            (SweepRun::Evaluate, false) => {
+                let report = spec.evaluate_devices(&crate::EvaluateOverrides::default())?;
+                let seconds = start.elapsed().as_secs_f64();
+                let mut cells = devices_report_cells(&report);
                 cells.extend([Cell::Int(1), Cell::Float(seconds)]);
                 Ok(cells)
             }
@@ -166,6 +206,9 @@ pub struct Sweep {
     pub budget: u64,
     /// The varied keys, in order: the axes, then keys only explicit cases set.
     pub value_columns: Vec<Column>,
+    /// The names of the base spec's `[[device]]` entries (every case places the same devices); empty for a
+    /// one-device sweep.
+    pub devices: Vec<String>,
     /// The cases, in order: for each explicit case (or once, without any), the axes' product, first axis slowest.
     pub cases: Vec<SweepCase>,
 }

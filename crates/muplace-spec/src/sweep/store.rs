@@ -100,7 +100,7 @@ pub fn table_row(case: &SweepCase, outcome: &Result<Vec<Cell>, String>) -> Vec<C
             row
         }
         Err(message) => {
-            let mut row = Sweep::row(case, &vec![Cell::Null; result_columns(case.run).len()]);
+            let mut row = Sweep::row(case, &vec![Cell::Null; case.result_columns().len()]);
             row.push(Cell::Text(message.clone()));
             row
         }
@@ -412,7 +412,7 @@ fn stored_outcome(sweep: &Sweep, row: &JsonRow) -> Option<(String, Result<Vec<Ce
     if let Some(serde_json::Value::String(message)) = row.get(ERROR_COLUMN) {
         return Some((id, Err(message.clone())));
     }
-    let results = result_columns(sweep.run);
+    let results = result_columns(sweep.run, &sweep.devices);
     let cells = results.iter().map(|c| Cell::from_json(c.kind, row.get(&c.name)?)).collect::<Option<Vec<_>>>()?;
     Some((id, Ok(cells)))
 }

@@ -1,7 +1,7 @@
 //! The sweep's result table in memory: its columns and their types, the cells of a row, and the result cells of
 //! a case's report. Storing it (the journal, Parquet, CSV) is [`super::store`]'s.
 
-use crate::EvaluationReport;
+use crate::{DevicesEvaluationReport, EvaluationReport};
 
 use super::{Sweep, SweepCase, SweepRun};
 
@@ -102,37 +102,113 @@ pub(super) fn report_cells(r: &EvaluationReport, feasible: bool) -> Vec<Cell> {
     ]
 }
 
-/// The result columns of a case, in the order of [`SweepCase::run`]'s cells.
+/// The per-device columns of a several-device sweep, after the device's name and a dot (`scope.mu_v`).
+const DEVICE_COLUMNS: [(&str, ColumnKind); 11] = [
+    ("device", ColumnKind::Text),
+    ("mu_v", ColumnKind::Float),
+    ("mu_v_error", ColumnKind::Float),
+    ("reachable_fraction", ColumnKind::Float),
+    ("mount_x_mm", ColumnKind::Float),
+    ("mount_y_mm", ColumnKind::Float),
+    ("mount_z_mm", ColumnKind::Float),
+    ("mount_rx_deg", ColumnKind::Float),
+    ("mount_ry_deg", ColumnKind::Float),
+    ("mount_rz_deg", ColumnKind::Float),
+    ("samples", ColumnKind::Int),
+];
+
+/// The result cells of a several-device report, in the order of [`result_columns`] up to the last device's.
+pub(super) fn devices_report_cells(r: &DevicesEvaluationReport) -> Vec<Cell> {
+    let first = r.devices.first().map(|d| &d.evaluation);
+    let text = |f: fn(&EvaluationReport) -> &String| first.map_or(Cell::Null, |e| Cell::Text(f(e).clone()));
+    let mut cells = vec![
+        text(|e| &e.index),
+        text(|e| &e.unreachable),
+        Cell::Float(first.map_or(f64::NAN, |e| e.resolution_mm)),
+        Cell::Text(r.objective.clone()),
+        Cell::Float(r.value),
+        Cell::Bool(r.feasible),
+        r.message.clone().map_or(Cell::Null, Cell::Text),
+        // A float that is absent is NaN, as a stored row reads it back (JSON writes NaN as null).
+        Cell::Float(r.clearance.as_ref().map_or(f64::NAN, |c| c.smallest_mm)),
+        r.clearance.as_ref().map_or(Cell::Null, |c| Cell::Text(format!("{} / {}", c.between[0], c.between[1]))),
+        Cell::Float(r.arm_clearance.as_ref().and_then(|a| a.smallest_mm).unwrap_or(f64::NAN)),
+    ];
+    for d in &r.devices {
+        let e = &d.evaluation;
+        let [x, y, z] = e.mount.origin_mm;
+        let [rx, ry, rz] = e.mount.rotate_xyz_deg;
+        cells.extend([
+            Cell::Text(e.device.clone()),
+            Cell::Float(e.mu_v),
+            Cell::Float(e.mu_v_error),
+            Cell::Float(e.reachable_fraction),
+            Cell::Float(x),
+            Cell::Float(y),
+            Cell::Float(z),
+            Cell::Float(rx),
+            Cell::Float(ry),
+            Cell::Float(rz),
+            Cell::Int(count(e.samples)),
+        ]);
+    }
+    cells
+}
+
+/// The result columns of a case, in the order of [`SweepCase::run`]'s cells: those of a one-device spec when
+/// `devices` is empty, else those of a spec with these `[[device]]` names (docs/sweeps.md#several-devices).
 #[must_use]
-pub fn result_columns(run: SweepRun) -> Vec<Column> {
+pub fn result_columns(run: SweepRun, devices: &[String]) -> Vec<Column> {
     use ColumnKind::{Bool, Float, Int, Text};
-    let mut columns: Vec<Column> = [
-        ("device", Text),
-        ("index", Text),
-        ("unreachable", Text),
-        ("resolution_mm", Float),
-        ("mu_v", Float),
-        ("mu_v_error", Float),
-        ("reachable_fraction", Float),
-        ("feasible", Bool),
-        ("position_x_mm", Float),
-        ("position_y_mm", Float),
-        ("position_z_mm", Float),
-        ("quaternion_w", Float),
-        ("quaternion_x", Float),
-        ("quaternion_y", Float),
-        ("quaternion_z", Float),
-        ("samples", Int),
-        ("evaluations", Int),
-        ("seconds", Float),
-    ]
-    .iter()
-    .map(|(n, k)| Column::new(n, *k))
-    .collect();
+    let named = |list: &[(&str, ColumnKind)]| list.iter().map(|(n, k)| Column::new(n, *k)).collect::<Vec<_>>();
+    let mut columns: Vec<Column> = if devices.is_empty() {
+        named(&[
+            ("device", Text),
+            ("index", Text),
+            ("unreachable", Text),
+            ("resolution_mm", Float),
+            ("mu_v", Float),
+            ("mu_v_error", Float),
+            ("reachable_fraction", Float),
+            ("feasible", Bool),
+            ("position_x_mm", Float),
+            ("position_y_mm", Float),
+            ("position_z_mm", Float),
+            ("quaternion_w", Float),
+            ("quaternion_x", Float),
+            ("quaternion_y", Float),
+            ("quaternion_z", Float),
+            ("samples", Int),
+        ])
+    } else {
+        let mut columns = named(&[
+            ("index", Text),
+            ("unreachable", Text),
+            ("resolution_mm", Float),
+            ("objective", Text),
+            ("value", Float),
+            ("feasible", Bool),
+            ("message", Text),
+            ("clearance_mm", Float),
+            ("clearance_between", Text),
+            ("arm_clearance_mm", Float),
+        ]);
+        for d in devices {
+            columns.extend(DEVICE_COLUMNS.iter().map(|(n, k)| Column { name: format!("{d}.{n}"), kind: *k }));
+        }
+        columns
+    };
+    columns.extend(named(&[("evaluations", Int), ("seconds", Float)]));
     if run == SweepRun::Optimise {
-        columns.extend([("seed", Int), ("restarts", Int), ("converged", Bool)].iter().map(|(n, k)| Column::new(n, *k)));
+        columns.extend(named(&[("seed", Int), ("restarts", Int), ("converged", Bool)]));
     }
     columns
+}
+
+/// The column a sweep ranks its rows by: `mu_v` for one device, the combined `value` for several.
+#[must_use]
+pub fn objective_column(columns: &[Column]) -> &'static str {
+    if columns.iter().any(|c| c.name == "mu_v") { "mu_v" } else { "value" }
 }
 
 impl Sweep {
@@ -141,7 +217,7 @@ impl Sweep {
     pub fn columns(&self) -> Vec<Column> {
         let mut columns = vec![Column::new("case", ColumnKind::Int), Column::new("case_id", ColumnKind::Text)];
         columns.extend(self.value_columns.iter().cloned());
-        columns.extend(result_columns(self.run));
+        columns.extend(result_columns(self.run, &self.devices));
         columns
     }
 
