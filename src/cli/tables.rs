@@ -238,6 +238,17 @@ fn devices_summary(s: &mut String, r: &DevicesEvaluationReport) {
             let _ = writeln!(s, "  clearance       no two bodies to check");
         }
     }
+    if let Some(a) = &r.arm_clearance {
+        let at = match (a.smallest_mm, &a.device, &a.against) {
+            (Some(d), Some(device), Some(against)) => format!("{d:.1} mm from the arm of {device} to {against}"),
+            _ => "nothing within reach to measure".to_owned(),
+        };
+        let _ = writeln!(
+            s,
+            "  arm clearance   {at} (required {:.1} mm, links as capsules of {:.1} mm; {} of {} reached points blocked)",
+            a.required_mm, a.radius_mm, a.blocked, a.points_checked
+        );
+    }
 }
 
 fn device_blocks(s: &mut String, r: &DevicesEvaluationReport) {

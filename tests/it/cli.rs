@@ -183,7 +183,7 @@ fn the_bimanual_example_evaluates_and_optimises_per_device() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_default();
     let keys: Vec<&str> = v.as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
-    assert_eq!(keys, ["objective", "value", "feasible", "message", "clearance", "devices"]);
+    assert_eq!(keys, ["objective", "value", "feasible", "message", "clearance", "arm_clearance", "devices"]);
     let devices = v["devices"].as_array().cloned().unwrap_or_default();
     let names: Vec<&str> = devices.iter().filter_map(|d| d["name"].as_str()).collect();
     assert_eq!(names, ["scope", "instrument"]);

@@ -438,6 +438,7 @@ fn number(cell: &str) -> f64 {
 }
 
 #[test]
+#[expect(clippy::float_cmp, reason = "a row is the evaluation's report, bit for bit")]
 fn a_sweep_of_two_devices_has_their_columns_and_each_row_is_muplace_evaluate_of_its_spec() {
     let dir = tempdir();
     std::fs::write(dir.path().join("base.toml"), two_devices("[150.0, -100.0, -150.0]"))
