@@ -712,4 +712,78 @@ position = [0.0, 100.0, 150.0]
             assert_eq!(at("evaluations"), Some(Cell::Int(1)));
         }
     }
+
+    /// Two Omnis, each with a sphere of its own, as an inline base.
+    const TWO: &str = r#"
+[base.evaluate]
+resolution = 5.0
+[[base.device]]
+name = "a"
+model = "phantom-omni"
+[base.device.mount]
+position = [-150.0, -100.0, -150.0]
+[[base.device]]
+name = "b"
+model = "phantom-omni"
+[base.device.mount]
+position = [150.0, -100.0, -150.0]
+[[base.part]]
+shape = "sphere"
+radius = 15.0
+position = [-150.0, 0.0, 0.0]
+devices = ["a"]
+[[base.part]]
+shape = "sphere"
+radius = 15.0
+position = [150.0, 0.0, 0.0]
+devices = ["b"]
+"#;
+
+    fn two(extra: &str) -> Result<Sweep, SpecError> {
+        Sweep::from_toml(&format!("{TWO}\n{extra}"), "two.toml", Path::new("."))
+    }
+
+    #[test]
+    fn several_devices_are_named_by_name_or_number_and_get_columns_each() {
+        let s = two("[sweep]\nrun = \"evaluate\"\n[axes]\n\"device.b.mount.position\" = [[150.0, -100.0, -150.0], \
+                     [160.0, -100.0, -150.0]]\n\"device[1].model\" = [\"phantom-omni\", \"touch\"]\n")
+        .unwrap_or_else(|e| unreachable!("{e}"));
+        assert_eq!(s.devices, ["a", "b"]);
+        assert!(s.cases.iter().all(|c| c.devices == s.devices));
+        let names: Vec<&str> = s.value_columns.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["device.b.mount.position", "device[1].model"]);
+        let spec = s.cases[3].spec().unwrap_or_else(|e| unreachable!("{e}"));
+        let set = spec.devices.as_deref().unwrap_or_else(|| unreachable!("two devices"));
+        assert_eq!(set.devices[1].mount.translation.x, 160.0);
+        assert_eq!(muplace_core::Device::name(set.devices[0].device.as_ref()), "touch");
+        let columns = s.columns();
+        for name in ["value", "feasible", "clearance_mm", "arm_clearance_mm", "a.mu_v", "b.reachable_fraction"] {
+            assert!(columns.iter().any(|c| c.name == name), "{name}");
+        }
+        assert!(!columns.iter().any(|c| c.name == "mu_v" || c.name == "quaternion_w"));
+        // A case's cells fill its columns; each device's μ_v is its own evaluation's.
+        let cells = s.cases[0].run(None, &mut |_| ControlFlow::Continue(())).unwrap_or_else(|e| unreachable!("{e}"));
+        let row = Sweep::row(&s.cases[0], &cells);
+        assert_eq!(row.len(), columns.len());
+        let report = s.cases[0].spec().and_then(|spec| spec.evaluate_devices(&crate::EvaluateOverrides::default()));
+        let report = report.unwrap_or_else(|e| unreachable!("{e}"));
+        let at = |name: &str| columns.iter().position(|c| c.name == name).map(|i| row[i].clone());
+        assert_eq!(at("a.mu_v"), Some(Cell::Float(report.devices[0].evaluation.mu_v)));
+        assert_eq!(at("b.mu_v"), Some(Cell::Float(report.devices[1].evaluation.mu_v)));
+        assert_eq!(at("value"), Some(Cell::Float(report.value)));
+        assert_eq!(at("message"), Some(Cell::Null));
+        assert!(matches!(at("arm_clearance_mm"), Some(Cell::Float(v)) if v.is_nan()));
+    }
+
+    #[test]
+    fn device_keys_that_name_no_device_are_located_faults() {
+        let e = two("[axes]\n\"device.c.mount.position\" = [[0.0, 0.0, 0.0]]\n").map(|_| ()).unwrap_err().to_string();
+        assert!(e.starts_with("two.toml:") && e.contains("no device \"c\"") && e.contains("\"a\", \"b\""), "{e}");
+        let e = two("[axes]\nl1 = [120.0]\n").map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains("`device.a.l1`") && e.contains("`device[1].l1`"), "{e}");
+        let renamed =
+            "[[case]]\n\"device.a.name\" = \"a\"\n[[case]]\n\"device.a.name\" = \"c\"\n\"part[1].devices\" = [\"c\"]\n";
+        let e = two(renamed).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains("same devices under the same names"), "{e}");
+    }
 }
