@@ -267,6 +267,37 @@ unreachable = "exclude"
     assert table["resolution_mm"] == [5.0, 10.0, 5.0, 10.0]
 
 
+def test_a_sweep_of_two_devices_has_columns_per_device_in_every_row() -> None:
+    text = f"""
+base = {json.dumps(str(EXAMPLES / "shoulder-bimanual.toml"))}
+[sweep]
+run = "evaluate"
+[axes]
+"device.instrument.mount.position" = [[95.0, -65.0, -105.0], [135.0, -65.0, -115.0]]
+"""
+    from muplace.sweep import cases_from_toml
+
+    cases = cases_from_toml(text)
+    assert [c["devices"] for c in cases] == [["scope", "instrument"]] * 2
+
+    def fails_on_one(case: dict[str, Any]) -> dict[str, Any]:
+        if case["case"] == 1:
+            raise ValueError("no good")
+        return muplace.run_sweep_case(case)
+
+    table = muplace.sweep(cases, run=fails_on_one)
+    assert table["error"] == [None, "ValueError: no good"]
+    assert "mu_v" not in table and table["instrument.mu_v"][1] is None
+    # The first row is the evaluation of the example itself, per device and combined.
+    report = muplace.Spec.from_file(EXAMPLES / "shoulder-bimanual.toml").evaluate_devices()
+    assert table["value"][0] == report["value"] and table["feasible"][0] is report["feasible"]
+    for device in report["devices"]:
+        assert table[f"{device['name']}.mu_v"][0] == device["mu_v"]
+        assert table[f"{device['name']}.mount_x_mm"][0] == device["mount"]["origin_mm"][0]
+    assert table["clearance_mm"][0] == report["clearance"]["smallest_mm"]
+    assert math.isnan(table["arm_clearance_mm"][0])
+
+
 def test_a_bad_sweep_raises_spec_error_with_its_location(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text(SWEEP.replace('l1 = [129.0, 110.0]', 'l1 = [129.0, -110.0]'), encoding="utf-8")
