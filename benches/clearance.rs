@@ -1,12 +1,13 @@
 //! Clearance queries as the optimiser calls them: two Omnis' bodies against each other and a table top after
-//! a mount change, and one Omni's arm (capsules at the inverse-kinematics pose) over EW samples.
+//! a mount change, and one Omni's arm (capsules at the inverse-kinematics pose) over EW samples, measured exactly
+//! (the report's query) and only below the requirement (the search's).
 #![allow(missing_docs, clippy::unwrap_used, reason = "a benchmark binary")]
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use muplace_core::{Device, catalogue_device};
-use muplace_geometry::clearance::Scene;
+use muplace_geometry::clearance::{ArmQuery, Scene};
 use muplace_geometry::{Point, Shape};
 use nalgebra::{Isometry3, Vector3};
 
@@ -55,6 +56,12 @@ fn bench(c: &mut Criterion) {
     assert!(reachable > 400, "{reachable}");
     c.bench_function("clearance/arm-512-samples", |b| {
         b.iter(|| black_box(scene.arm_clearance("scope", omni.as_ref(), &samples, 8.0).unwrap()));
+    });
+    // The search's query: only what could fall short of the requirement is measured (here nothing is near).
+    let mounts = [Isometry3::translation(-200.0, 0.0, 0.0), Isometry3::translation(200.0, 0.0, 0.0)];
+    let query = ArmQuery { radius_mm: 8.0, required_mm: 0.0, cutoff_mm: 0.0 };
+    c.bench_function("clearance/arm-512-samples-search", |b| {
+        b.iter(|| black_box(scene.arm_clearance_at(0, omni.as_ref(), &mounts, &samples, &query).unwrap()));
     });
 }
 
