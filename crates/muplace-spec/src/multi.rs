@@ -877,32 +877,30 @@ impl Spec {
                 prepared.fine.push(self.sampled_of(&d.workspace, resolution, true)?);
             }
             prepared.fields.push(DirectField::new(d.device.clone(), UserFrame::default(), index));
-            let points = match set.arm {
-                Some(arm) => {
-                    self.arm_points(d, prepared.fine.last().map_or(0.0, |f| f.volume_mm3()), resolution, arm)?
-                }
-                None => Vec::new(),
+            let points = match (set.arm, prepared.fine.last()) {
+                (Some(arm), Some(fine)) => self.arm_points(d, fine, arm),
+                _ => Vec::new(),
             };
             prepared.arm_points.push(points);
         }
         Ok(prepared)
     }
 
-    /// The EW points at which the arms' check poses device `d`'s arm: its parts (of volume `volume_mm3`)
-    /// sampled at the spacing that gives about `arm.samples` points (never finer than the run's `resolution`),
-    /// thinned evenly to at most that many; simulator frame.
-    fn arm_points(
-        &self,
-        d: &SpecDevice,
-        volume_mm3: f64,
-        resolution: f64,
-        arm: ArmCheck,
-    ) -> Result<Vec<Point>, SpecError> {
-        let spacing = (volume_mm3 / arm.samples as f64).cbrt().max(resolution);
-        let sampled = self.sampled_of(&d.workspace, spacing, false)?;
+    /// The EW points at which the arms' check poses device `d`'s arm: its parts sampled at the spacing that
+    /// gives about `arm.samples` points (never finer than the run's sampling `fine`), thinned evenly to at most
+    /// that many; simulator frame. A part too thin for that spacing (no cell centre inside) is thinned from
+    /// `fine` instead.
+    fn arm_points(&self, d: &SpecDevice, fine: &Arc<SampledWorkspace>, arm: ArmCheck) -> Vec<Point> {
+        let spacing = (fine.volume_mm3() / arm.samples as f64).cbrt();
+        let sampled = if spacing > fine.resolution_mm() {
+            self.sampled_of(&d.workspace, spacing, false).ok().filter(|s| !s.is_empty())
+        } else {
+            None
+        };
+        let sampled = sampled.as_ref().unwrap_or(fine);
         let step = sampled.len().div_ceil(arm.samples).max(1);
         let centroid = sampled.centroid();
-        Ok((0..sampled.len()).step_by(step).map(|i| centroid + sampled.relative(i)).collect())
+        (0..sampled.len()).step_by(step).map(|i| centroid + sampled.relative(i)).collect()
     }
 
     /// The report of the devices at `mounts`.

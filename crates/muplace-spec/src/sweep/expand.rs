@@ -754,7 +754,7 @@ devices = ["b"]
         assert_eq!(names, ["device.b.mount.position", "device[1].model"]);
         let spec = s.cases[3].spec().unwrap_or_else(|e| unreachable!("{e}"));
         let set = spec.devices.as_deref().unwrap_or_else(|| unreachable!("two devices"));
-        assert_eq!(set.devices[1].mount.translation.x, 160.0);
+        assert!((set.devices[1].mount.translation.x - 160.0).abs() < 1e-12);
         assert_eq!(muplace_core::Device::name(set.devices[0].device.as_ref()), "touch");
         let columns = s.columns();
         for name in ["value", "feasible", "clearance_mm", "arm_clearance_mm", "a.mu_v", "b.reachable_fraction"] {

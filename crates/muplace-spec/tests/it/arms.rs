@@ -131,6 +131,11 @@ fn an_obstacle_through_the_arm_is_infeasible_with_a_message_not_an_error() {
     // The bodies themselves keep clear of the wall: only the arm breaks the setup.
     let c = report.clearance.as_ref().unwrap_or_else(|| unreachable!("a body and an obstacle"));
     assert!(!c.intersecting, "{c:?}");
+    // One point per device is enough to fail, however thin the part is at that spacing.
+    let one = read(&walled("").replace("radius = 5.0\n", "radius = 5.0\nsamples = 1\n"));
+    let report = one.evaluate_devices(&EvaluateOverrides::default()).unwrap_or_else(|e| unreachable!("{e}"));
+    let arm = report.arm_clearance.as_ref().unwrap_or_else(|| unreachable!("checked"));
+    assert_eq!((arm.samples, arm.blocked), (1, 1), "{arm:?}");
     // Without the check the same setup is feasible.
     let unchecked = read(&walled("").replace("[arm_clearance]\nradius = 5.0\n", ""));
     let report = unchecked.evaluate_devices(&EvaluateOverrides::default()).unwrap_or_else(|e| unreachable!("{e}"));
