@@ -1,5 +1,7 @@
 //! A spec's EW sampled and placed under one run's overrides: what figures, recordings and sample arrays read.
 
+use std::sync::Arc;
+
 use muplace_core::ManipulabilityIndex;
 use muplace_geometry::{EvaluationOptions, Placement, Point, SampledWorkspace, sample_values};
 
@@ -11,9 +13,9 @@ use crate::{EvaluateOverrides, Spec, SpecError, SpecField};
 pub struct Placed<'a> {
     /// The spec.
     pub spec: &'a Spec,
-    /// The EW's samples at the run's resolution (their CG is the placed point); without the coarse companion
-    /// that only the error estimate needs.
-    pub sampled: SampledWorkspace,
+    /// The EW's samples at the run's resolution (their CG is the placed point), shared through the sampling
+    /// cache with the evaluation of the same run (which is why they carry the error estimate's coarse companion).
+    pub sampled: Arc<SampledWorkspace>,
     /// Where the EW sits.
     pub placement: Placement,
     /// The index.
@@ -81,9 +83,7 @@ impl Spec {
     pub fn placed(&self, o: &EvaluateOverrides, placement: Placement) -> Result<Placed<'_>, SpecError> {
         self.one_device_run()?;
         let (index, resolution, options) = self.settings(o);
-        let resolution = crate::options::resolution_mm(resolution)?;
-        let sampled = SampledWorkspace::sample_within(&self.workspace, resolution, &self.sample_caps)
-            .map_err(|e| self.sampling(e))?;
+        let sampled = self.sampled(resolution, true)?;
         Ok(Placed { spec: self, sampled, placement, index, options, field: self.field(index) })
     }
 }
