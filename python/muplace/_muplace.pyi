@@ -122,7 +122,8 @@ def expand_sweep(text: str, base_dir: str | PathLike[str] | None = None, name: s
 
     Each case is a dict: ``case`` (int, from 0), ``case_id`` (str), ``name`` (str), ``run`` (``"optimise"`` or
     ``"evaluate"``), ``values`` (dict of the varied keys in column order, None where a case sets none), ``spec``
-    (the case's spec TOML) and ``base_dir`` (str). ``base_dir`` is the folder that a ``base`` path is relative
+    (the case's spec TOML), ``base_dir`` (str) and ``devices`` (the names of its ``[[device]]`` entries, which
+    decide its result columns; empty for one device). ``base_dir`` is the folder that a ``base`` path is relative
     to (default: the current folder). A bad sweep or case raises ``SpecError``.
     """
 

@@ -38,7 +38,8 @@ from muplace import _muplace
 __all__ = ["Progress", "cases", "cases_from_toml", "failed_row", "open_store", "run_case", "sweep", "table"]
 
 Case = dict[str, Any]
-"""One case: ``case``, ``case_id``, ``name``, ``run``, ``values`` (the varied keys), ``spec`` (TOML), ``base_dir``."""
+"""One case: ``case``, ``case_id``, ``name``, ``run``, ``values`` (the varied keys), ``spec`` (TOML), ``base_dir``,
+``devices`` (its ``[[device]]`` names)."""
 Row = dict[str, Any]
 """One row of the table: ``case``, ``case_id``, the varied keys, then the results and ``error``."""
 
