@@ -2,7 +2,7 @@
 //! and a brute-force distance between dense surface samples of the solids, with inside tests written here.
 
 use muplace_core::{BodyShape, BodySolid, Device, PhantomDevice, catalogue_device};
-use muplace_geometry::clearance::Scene;
+use muplace_geometry::clearance::{ArmQuery, Scene};
 use muplace_geometry::{GeometryError, Point, Shape};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -395,4 +395,47 @@ fn arm_capsules_match_a_hand_built_case() {
     assert!(scene3.arm_clearance("nobody", &omni, &samples, 5.0).is_err());
     assert!(scene3.arm_clearance("scope", &omni, &samples, 0.0).is_err());
     assert!(omni.collision_body().is_empty());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// The search's arm query (pairs measured only when they could fall short of the requirement) blocks exactly
+    /// the points the exact query blocks, and agrees with it on any distance below the requirement; the other
+    /// device's body counts at candidate mounts, not at the scene's own.
+    #[test]
+    fn the_search_query_blocks_what_the_exact_query_blocks(
+        ball in (-150.0..150.0f64, -60.0..120.0f64, -120.0..120.0f64),
+        radius in 5.0..40.0f64,
+        required in 0.0..40.0f64,
+        other in (-250.0..250.0f64, -100.0..0.0f64, -250.0..250.0f64),
+    ) {
+        let omni = PhantomDevice::omni();
+        let mut scene = Scene::new();
+        let own = scene.add_device("scope", &[], &Isometry3::identity()).unwrap_or_else(|e| unreachable!("{e}"));
+        let tool = [solid("base", cuboid([80.0, 60.0, 80.0]), [0.0; 3], UnitQuaternion::identity())];
+        scene.add_device("tool", &tool, &Isometry3::translation(900.0, 0.0, 0.0)).unwrap_or_else(|e| unreachable!("{e}"));
+        let sphere = Shape::sphere(radius).unwrap_or_else(|e| unreachable!("{e}"));
+        scene
+            .add_obstacle("ball", &sphere, &Isometry3::translation(ball.0, ball.1, ball.2))
+            .unwrap_or_else(|e| unreachable!("{e}"));
+        let samples: Vec<Point> = (0..64)
+            .map(|i| Point::new(-60.0 + f64::from(i % 4) * 40.0, 20.0 + f64::from((i / 4) % 4) * 30.0, 120.0 + f64::from(i / 16) * 25.0))
+            .collect();
+        let mounts = [Isometry3::identity(), Isometry3::translation(other.0, other.1, other.2)];
+        let exact = ArmQuery::exact(6.0, required);
+        let search = ArmQuery { cutoff_mm: required, ..exact };
+        let a = scene.arm_clearance_at(own, &omni, &mounts, &samples, &exact).unwrap_or_else(|e| unreachable!("{e}"));
+        let b = scene.arm_clearance_at(own, &omni, &mounts, &samples, &search).unwrap_or_else(|e| unreachable!("{e}"));
+        prop_assert_eq!((a.blocked, a.points_checked, a.intersecting), (b.blocked, b.points_checked, b.intersecting));
+        prop_assert!(a.points_checked > 0);
+        if a.smallest_mm < required {
+            prop_assert!((a.smallest_mm - b.smallest_mm).abs() < 1e-9, "{:?} vs {:?}", a, b);
+        } else {
+            prop_assert!(b.smallest_mm >= a.smallest_mm - 1e-9, "{:?} vs {:?}", a, b);
+        }
+        // The exact query at the scene's own mounts (the tool 900 mm away) never sees the tool.
+        let own_mounts = scene.arm_clearance("scope", &omni, &samples, 6.0).unwrap_or_else(|e| unreachable!("{e}"));
+        prop_assert!(own_mounts.against != "tool" || own_mounts.smallest_mm > 500.0, "{:?}", own_mounts);
+    }
 }
