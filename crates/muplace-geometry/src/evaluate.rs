@@ -190,6 +190,14 @@ pub fn score(
 
 /// μ_v of one named sub-workspace.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "python", pyo3::pyclass(get_all, frozen, eq, name = "Part", module = "muplace._muplace"))]
+#[cfg_attr(
+    feature = "python",
+    expect(
+        clippy::unsafe_derive_deserialize,
+        reason = "the unsafe methods are pyo3's generated getters; the data has no invariant"
+    )
+)]
 pub struct PartEvaluation {
     /// The name.
     pub name: String,
@@ -203,6 +211,15 @@ pub struct PartEvaluation {
 
 /// A histogram of volume fractions by μ.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "python", derive(Default))]
+#[cfg_attr(feature = "python", pyo3::pyclass(get_all, frozen, eq, name = "Histogram", module = "muplace._muplace"))]
+#[cfg_attr(
+    feature = "python",
+    expect(
+        clippy::unsafe_derive_deserialize,
+        reason = "the unsafe methods are pyo3's generated getters; the data has no invariant"
+    )
+)]
 pub struct Histogram {
     /// Band edges (11 for 10 bands).
     pub edges: Vec<f64>,
@@ -212,6 +229,7 @@ pub struct Histogram {
 
 /// The full evaluation of a placement (docs/model.md#reports, `evaluate --json`, less the fields the caller knows).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "python", derive(Default))]
 pub struct Evaluation {
     /// μ_v.
     pub mu_v: f64,

@@ -24,6 +24,9 @@
 //! - [`clearance`] measures distances between devices' collision bodies and obstacles with parry's queries
 //!   (a [`clearance::Scene`] builds every parry shape once), and the clearance of a device's arm, its links as
 //!   capsules at the inverse-kinematics pose of each sample point.
+//! - Feature `python` (enabled by the Python binding only): [`PartEvaluation`] and [`Histogram`] are
+//!   `#[pyclass(get_all)]` Python classes, and `python` holds their methods and the helpers (`to_dict()`,
+//!   `repr()`) the application crate's report classes share.
 //! - Resources are bounded: a sampling that would exceed [`MAX_SAMPLES`] samples or scan more than
 //!   [`MAX_GRID_CELLS`] grid cells is refused with the resolution that would fit.
 
@@ -32,6 +35,8 @@ mod error;
 mod evaluate;
 mod mesh;
 mod pose;
+#[cfg(feature = "python")]
+pub mod python;
 mod sampling;
 mod shape;
 mod trajectory;

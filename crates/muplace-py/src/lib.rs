@@ -9,10 +9,13 @@
 //!   kinematics and manipulability on `(N, 3)` float64 arrays of any memory order and stride. Points are in the
 //!   device's user frame (the `[device] origin` of its TOML; the kinematic frame for a built-in device).
 //! - `spec`: `muplace.Spec`, a validated spec file, with `evaluate`, `optimise` and `samples`.
-//! - `results`: the result objects. Each keeps the Rust report (`muplace_spec::EvaluationReport`,
-//!   `OptimisationReport`): its attributes are the report's fields converted on access, and `to_dict()` is the
-//!   report serialised by serde_json and parsed by Python's `json` module — the same text path as
-//!   `muplace … --json`, so the dict equals `json.loads` of the CLI's output exactly.
+//! - `results`: the result objects. The parts of a result (`Placement`, `Mount`, `Part`, `Histogram`,
+//!   `OptimiserInfo`, `Sensitivity`) are the reports of muplace-spec and muplace-geometry themselves, built with
+//!   their `python` feature (`#[pyclass(get_all)]`: a field added there is an attribute at once). `Evaluation`
+//!   and `Optimisation` keep the Rust report (`muplace_spec::EvaluationReport`, `OptimisationReport`) and what
+//!   their sample arrays are made from; their attributes are the report's keys, installed at import from its
+//!   serialisation. `to_dict()` is the report serialised by serde_json and parsed by Python's `json` module — the
+//!   same text path as `muplace … --json`, so the dict equals `json.loads` of the CLI's output exactly.
 //! - `calibrate`: `muplace.calibrate`, muplace-calibrate's fit on `(N, 3)` arrays, returning the report dict.
 //! - `errors`: `muplace.MuplaceError` and its subclass `muplace.SpecError` (input faults, with the CLI's message
 //!   and, where known, `file`, `line`, `column` and `key` attributes). Invalid arguments raise `ValueError`.
@@ -48,12 +51,13 @@ fn muplace_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<spec::Spec>()?;
     m.add_class::<results::Evaluation>()?;
     m.add_class::<results::Optimisation>()?;
-    m.add_class::<results::Placement>()?;
-    m.add_class::<results::Mount>()?;
-    m.add_class::<results::Part>()?;
-    m.add_class::<results::Histogram>()?;
-    m.add_class::<results::OptimiserInfo>()?;
-    m.add_class::<results::Sensitivity>()?;
+    m.add_class::<muplace_spec::PlacementReport>()?;
+    m.add_class::<muplace_spec::MountReport>()?;
+    m.add_class::<muplace_spec::PartReport>()?;
+    m.add_class::<muplace_spec::HistogramReport>()?;
+    m.add_class::<muplace_spec::OptimiserReport>()?;
+    m.add_class::<muplace_spec::SensitivityReport>()?;
+    results::install_report_attributes(py)?;
     m.add_function(wrap_pyfunction!(device::builtin_devices, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::expand_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::run_sweep_case, m)?)?;

@@ -1,12 +1,22 @@
 //! The result objects: `Evaluation`, `Optimisation` and their parts.
 //!
-//! Each object keeps the Rust report. Attributes are its fields, converted on access (floats are the same
-//! `f64`s the CLI prints); `to_dict()` serialises the report with serde_json, as `--json` does, and parses the
-//! text with Python's `json` module, so it equals `json.loads` of the CLI's output exactly.
+//! The parts are the reports of muplace-spec and muplace-geometry themselves, built with their `python`
+//! feature: `Placement` is `muplace_spec::PlacementReport`, `Mount` is `MountReport`, `Part` and `Histogram`
+//! are muplace-geometry's `PartEvaluation` and `Histogram`, `OptimiserInfo` is `OptimiserReport`, `Sensitivity`
+//! is `SensitivityReport`, each a `#[pyclass(get_all)]`: a field added to one of them is an attribute at once.
+//!
+//! `Evaluation` and `Optimisation` keep the Rust report and what their sample arrays are computed from. Their
+//! attributes are the keys of the report's serialisation ([`install_report_attributes`], at import): the
+//! nested reports (`placement`, `mount`, `parts`, `histogram`, `baseline`, `optimiser`, `sensitivity`) are
+//! getters returning the classes above; every other key is a property that reads the same value `to_dict()`
+//! has, so that a field added to `EvaluationReport`, muplace-geometry's `Evaluation` or `OptimisationReport` is
+//! an attribute without a change here. `to_dict()` serialises the report with serde_json, as `--json` does, and
+//! parses the text with Python's `json` module, so it equals `json.loads` of the CLI's output exactly.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use muplace_geometry::Placement as GeometryPlacement;
+pub(crate) use muplace_geometry::python::{quoted, to_python};
 use muplace_spec::{
     EvaluateOverrides, EvaluationReport, HistogramReport, MountReport, OptimisationReport, OptimiserReport, PartReport,
     PlacementReport, SensitivityReport, Spec,
@@ -14,184 +24,27 @@ use muplace_spec::{
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyCFunction, PyTuple};
+use pyo3::{PyClass, PyTypeInfo};
+use serde_json::Value;
 
 use crate::arrays::{flags, freeze, matrix, vector};
 use crate::errors::{internal, spec_error};
 
-/// A serialisable value as the Python object `json.loads(serde_json::to_string(value))`.
-pub(crate) fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
-    let text = serde_json::to_string(value).map_err(internal)?;
-    py.import("json")?.call_method1("loads", (text,))
-}
+/// A report's serialisation, made on first use: the values of the attributes that are not nested reports.
+#[derive(Default)]
+struct Serialised(OnceLock<Value>);
 
-/// A string as Python's `repr` writes it (single quotes).
-pub(crate) fn quoted(text: &str) -> String {
-    format!("'{}'", text.replace('\\', "\\\\").replace('\'', "\\'").replace('\n', "\\n"))
-}
-
-fn list<T: std::fmt::Debug>(values: &[T]) -> String {
-    format!("{values:?}")
-}
-
-/// Where the EW sits: the CG position (user frame, mm) and the rotation, p_device = R·(p_ew − CG) + position.
-#[pyclass(frozen, eq, module = "muplace._muplace")]
-#[derive(Debug, Clone, PartialEq)]
-pub struct Placement {
-    pub(crate) report: PlacementReport,
-}
-
-#[pymethods]
-impl Placement {
-    /// CG position [x, y, z], user frame, mm.
-    #[getter]
-    fn position_mm(&self) -> [f64; 3] {
-        self.report.position_mm
-    }
-
-    /// Unit quaternion [w, x, y, z], w ≥ 0, turning EW-frame vectors into device-frame vectors.
-    #[getter]
-    fn quaternion_wxyz(&self) -> [f64; 4] {
-        self.report.quaternion_wxyz
-    }
-
-    /// Rotation matrix, rows.
-    #[getter]
-    fn rotation_matrix(&self) -> [[f64; 3]; 3] {
-        self.report.rotation_matrix
-    }
-
-    /// The placement as a `[placement]` table to paste into a spec.
-    fn to_toml(&self) -> String {
-        self.report.to_toml()
-    }
-
-    /// The JSON object of the placement.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.report)
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "Placement(position_mm={}, quaternion_wxyz={})",
-            list(&self.report.position_mm),
-            list(&self.report.quaternion_wxyz)
-        )
-    }
-}
-
-/// The placement seen from the EW: where the device's kinematic origin lies (EW frame, mm) and how the device is
-/// turned (extrinsic x-y-z turns about the EW's axes, degrees).
-#[pyclass(frozen, eq, module = "muplace._muplace")]
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mount {
-    report: MountReport,
-}
-
-#[pymethods]
-impl Mount {
-    /// Where the device's kinematic origin lies in the EW frame, [x, y, z] mm.
-    #[getter]
-    fn origin_mm(&self) -> [f64; 3] {
-        self.report.origin_mm
-    }
-
-    /// The device's turn relative to the EW: [x, y, z] degrees about the EW's fixed x, then y, then z axis.
-    #[getter]
-    fn rotate_xyz_deg(&self) -> [f64; 3] {
-        self.report.rotate_xyz_deg
-    }
-
-    /// The JSON object of the mount.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.report)
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "Mount(origin_mm={}, rotate_xyz_deg={})",
-            list(&self.report.origin_mm),
-            list(&self.report.rotate_xyz_deg)
-        )
-    }
-}
-
-/// One named sub-workspace of the EW.
-#[pyclass(frozen, eq, module = "muplace._muplace")]
-#[derive(Debug, Clone, PartialEq)]
-pub struct Part {
-    report: PartReport,
-}
-
-#[pymethods]
-impl Part {
-    /// Its name.
-    #[getter]
-    fn name(&self) -> &str {
-        &self.report.name
-    }
-
-    /// Its μ_v.
-    #[getter]
-    fn mu_v(&self) -> f64 {
-        self.report.mu_v
-    }
-
-    /// Its reachable fraction.
-    #[getter]
-    fn reachable_fraction(&self) -> f64 {
-        self.report.reachable_fraction
-    }
-
-    /// Its sampled volume, mm³.
-    #[getter]
-    fn volume_mm3(&self) -> f64 {
-        self.report.volume_mm3
-    }
-
-    /// The JSON object of the part.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.report)
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "Part(name={}, mu_v={:?}, reachable_fraction={:?}, volume_mm3={:?})",
-            quoted(&self.report.name),
-            self.report.mu_v,
-            self.report.reachable_fraction,
-            self.report.volume_mm3
-        )
-    }
-}
-
-/// Volume fractions of V_T by μ band: `volume_fraction[k]` lies in [edges[k], edges[k + 1]).
-#[pyclass(frozen, eq, module = "muplace._muplace")]
-#[derive(Debug, Clone, PartialEq)]
-pub struct Histogram {
-    report: HistogramReport,
-}
-
-#[pymethods]
-impl Histogram {
-    /// Band edges (11 values).
-    #[getter]
-    fn edges(&self) -> Vec<f64> {
-        self.report.edges.clone()
-    }
-
-    /// Fraction of V_T per band (10 values).
-    #[getter]
-    fn volume_fraction(&self) -> Vec<f64> {
-        self.report.volume_fraction.clone()
-    }
-
-    /// The JSON object of the histogram.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.report)
-    }
-
-    fn __repr__(&self) -> String {
-        format!("Histogram(edges={}, volume_fraction={})", list(&self.report.edges), list(&self.report.volume_fraction))
+impl Serialised {
+    /// The value of `key` in the serialisation of `report`, as the Python object `to_dict()` has for it.
+    fn field<'py>(&self, py: Python<'py>, report: &impl serde::Serialize, key: &str) -> PyResult<Bound<'py, PyAny>> {
+        let value = if let Some(value) = self.0.get() {
+            value
+        } else {
+            let value = serde_json::to_value(report).map_err(internal)?;
+            self.0.get_or_init(|| value)
+        };
+        to_python(py, value.get(key).unwrap_or(&Value::Null))
     }
 }
 
@@ -206,6 +59,7 @@ struct SampleArrays {
 #[pyclass(frozen, subclass, module = "muplace._muplace")]
 pub struct Evaluation {
     report: EvaluationReport,
+    serialised: Serialised,
     spec: Arc<Spec>,
     placement: GeometryPlacement,
     overrides: EvaluateOverrides,
@@ -221,7 +75,7 @@ impl Evaluation {
         overrides: EvaluateOverrides,
     ) -> Self {
         let overrides = EvaluateOverrides { placement: None, ..overrides };
-        Self { report, spec, placement, overrides, samples: PyOnceLock::new() }
+        Self { report, serialised: Serialised::default(), spec, placement, overrides, samples: PyOnceLock::new() }
     }
 
     fn sample_arrays(&self, py: Python<'_>) -> PyResult<&SampleArrays> {
@@ -247,7 +101,7 @@ impl Evaluation {
         let r = &self.report;
         format!(
             "mu_v={:?}, mu_v_error={:?}, reachable_fraction={:?}, samples={}, index={}, unreachable={}, \
-             resolution_mm={:?}, position_mm={}, quaternion_wxyz={}",
+             resolution_mm={:?}, position_mm={:?}, quaternion_wxyz={:?}",
             r.mu_v,
             r.mu_v_error,
             r.reachable_fraction,
@@ -255,115 +109,36 @@ impl Evaluation {
             quoted(&r.index),
             quoted(&r.unreachable),
             r.resolution_mm,
-            list(&r.placement.position_mm),
-            list(&r.placement.quaternion_wxyz)
+            r.placement.position_mm,
+            r.placement.quaternion_wxyz
         )
     }
 }
 
 #[pymethods]
 impl Evaluation {
-    /// Device model.
-    #[getter]
-    fn device(&self) -> &str {
-        &self.report.device
-    }
-
-    /// Index name.
-    #[getter]
-    fn index(&self) -> &str {
-        &self.report.index
-    }
-
-    /// `"zero"` or `"exclude"`.
-    #[getter]
-    fn unreachable(&self) -> &str {
-        &self.report.unreachable
-    }
-
-    /// Sample cell size, mm.
-    #[getter]
-    fn resolution_mm(&self) -> f64 {
-        self.report.resolution_mm
-    }
-
     /// Where the EW sits.
     #[getter]
-    fn placement(&self) -> Placement {
-        Placement { report: self.report.placement.clone() }
+    fn placement(&self) -> PlacementReport {
+        self.report.placement.clone()
     }
 
     /// The placement seen from the EW: the device's mount.
     #[getter]
-    fn mount(&self) -> Mount {
-        Mount { report: self.report.mount.clone() }
-    }
-
-    /// Volumetric average manipulability.
-    #[getter]
-    fn mu_v(&self) -> f64 {
-        self.report.mu_v
-    }
-
-    /// Estimated discretisation error of μ_v.
-    #[getter]
-    fn mu_v_error(&self) -> f64 {
-        self.report.mu_v_error
-    }
-
-    /// The fraction of V_T in voxels on the reach boundary of the device's sampled map (serial chains; 0 for a
-    /// device in closed form): a bound on the error the map adds to `reachable_fraction`.
-    #[getter]
-    fn map_boundary_fraction(&self) -> f64 {
-        self.report.map_boundary_fraction
-    }
-
-    /// Reachable volume / EW volume.
-    #[getter]
-    fn reachable_fraction(&self) -> f64 {
-        self.report.reachable_fraction
-    }
-
-    /// Sampled EW volume, mm³.
-    #[getter]
-    fn volume_mm3(&self) -> f64 {
-        self.report.volume_mm3
-    }
-
-    /// Number of samples.
-    #[getter]
-    fn samples(&self) -> usize {
-        self.report.samples
-    }
-
-    /// Lowest μ over V_T.
-    #[getter]
-    fn mu_min(&self) -> f64 {
-        self.report.mu_min
-    }
-
-    /// 5th percentile of μ over V_T.
-    #[getter]
-    fn mu_p05(&self) -> f64 {
-        self.report.mu_p05
-    }
-
-    /// Median of μ over V_T.
-    #[getter]
-    fn mu_p50(&self) -> f64 {
-        self.report.mu_p50
+    fn mount(&self) -> MountReport {
+        self.report.mount.clone()
     }
 
     /// Named sub-workspaces.
     #[getter]
-    fn parts(&self) -> Vec<Part> {
-        self.report.parts.iter().map(|p| Part { report: p.clone() }).collect()
+    fn parts(&self) -> Vec<PartReport> {
+        self.report.parts.clone()
     }
 
     /// Volume fractions by μ band.
     #[getter]
-    fn histogram(&self) -> Histogram {
-        Histogram { report: self.report.histogram.clone() }
+    fn histogram(&self) -> HistogramReport {
+        self.report.histogram.clone()
     }
 
     /// The sample points at this placement, user frame, mm: (samples, 3), read-only.
@@ -394,128 +169,12 @@ impl Evaluation {
     }
 }
 
-/// How the optimiser ran.
-#[pyclass(frozen, eq, module = "muplace._muplace")]
-#[derive(Debug, Clone, PartialEq)]
-pub struct OptimiserInfo {
-    report: OptimiserReport,
-}
-
-#[pymethods]
-impl OptimiserInfo {
-    /// Method name.
-    #[getter]
-    fn method(&self) -> &str {
-        &self.report.method
-    }
-
-    /// Objective evaluations.
-    #[getter]
-    fn evaluations(&self) -> usize {
-        self.report.evaluations
-    }
-
-    /// Wall-clock seconds.
-    #[getter]
-    fn seconds(&self) -> f64 {
-        self.report.seconds
-    }
-
-    /// Restarts of the global search.
-    #[getter]
-    fn restarts(&self) -> usize {
-        self.report.restarts
-    }
-
-    /// Seed.
-    #[getter]
-    fn seed(&self) -> u64 {
-        self.report.seed
-    }
-
-    /// Whether the search ended on its own convergence.
-    #[getter]
-    fn converged(&self) -> bool {
-        self.report.converged
-    }
-
-    /// The JSON object.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.report)
-    }
-
-    fn __repr__(&self) -> String {
-        let r = &self.report;
-        format!(
-            "OptimiserInfo(method={}, evaluations={}, seconds={:?}, restarts={}, seed={}, converged={})",
-            quoted(&r.method),
-            r.evaluations,
-            r.seconds,
-            r.restarts,
-            r.seed,
-            if r.converged { "True" } else { "False" }
-        )
-    }
-}
-
-/// μ_v after a small move of the optimum along one axis.
-#[pyclass(frozen, eq, module = "muplace._muplace")]
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sensitivity {
-    report: SensitivityReport,
-}
-
-#[pymethods]
-impl Sensitivity {
-    /// `x`, `y`, `z`, `rx`, `ry` or `rz`.
-    #[getter]
-    fn axis(&self) -> &str {
-        &self.report.axis
-    }
-
-    /// Signed step.
-    #[getter]
-    fn step(&self) -> f64 {
-        self.report.step
-    }
-
-    /// `mm` or `deg`.
-    #[getter]
-    fn unit(&self) -> &str {
-        &self.report.unit
-    }
-
-    /// μ_v after the step.
-    #[getter]
-    fn mu_v(&self) -> f64 {
-        self.report.mu_v
-    }
-
-    /// μ_v(optimum) − μ_v(after the step).
-    #[getter]
-    fn drop(&self) -> f64 {
-        self.report.drop
-    }
-
-    /// The JSON object.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.report)
-    }
-
-    fn __repr__(&self) -> String {
-        let r = &self.report;
-        format!(
-            "Sensitivity(axis={:?}, step={:?}, unit={:?}, mu_v={:?}, drop={:?})",
-            r.axis, r.step, r.unit, r.mu_v, r.drop
-        )
-    }
-}
-
 /// The best placement found: the object of `muplace optimise --json`. An `Evaluation` of the best placement
 /// (its attributes and sample arrays) plus `feasible`, `baseline`, `optimiser` and `sensitivity`.
 #[pyclass(frozen, extends = Evaluation, module = "muplace._muplace")]
 pub struct Optimisation {
     report: OptimisationReport,
+    serialised: Serialised,
     baseline: Option<Py<Evaluation>>,
 }
 
@@ -533,18 +192,13 @@ impl Optimisation {
             _ => None,
         };
         let base = Evaluation::new(report.best.clone(), spec.clone(), best, overrides);
-        Py::new(py, PyClassInitializer::from(base).add_subclass(Self { report, baseline }))
+        let optimisation = Self { report, serialised: Serialised::default(), baseline };
+        Py::new(py, PyClassInitializer::from(base).add_subclass(optimisation))
     }
 }
 
 #[pymethods]
 impl Optimisation {
-    /// Whether the best placement meets `min_reachable` (and the tilt limit).
-    #[getter]
-    fn feasible(&self) -> bool {
-        self.report.feasible
-    }
-
     /// The evaluation of the spec's own `[placement]`, or None.
     #[getter]
     fn baseline(&self, py: Python<'_>) -> Option<Py<Evaluation>> {
@@ -553,14 +207,14 @@ impl Optimisation {
 
     /// How the search ran.
     #[getter]
-    fn optimiser(&self) -> OptimiserInfo {
-        OptimiserInfo { report: self.report.optimiser.clone() }
+    fn optimiser(&self) -> OptimiserReport {
+        self.report.optimiser.clone()
     }
 
     /// μ_v after ±5 mm and ±5° moves of the optimum.
     #[getter]
-    fn sensitivity(&self) -> Vec<Sensitivity> {
-        self.report.sensitivity.iter().map(|s| Sensitivity { report: s.clone() }).collect()
+    fn sensitivity(&self) -> Vec<SensitivityReport> {
+        self.report.sensitivity.clone()
     }
 
     /// The JSON object of `muplace optimise --json`.
@@ -578,4 +232,47 @@ impl Optimisation {
             if r.optimiser.converged { "True" } else { "False" }
         )
     }
+}
+
+/// The top-level keys of a report's serialisation (of its `Default` value: the keys do not depend on the values).
+fn report_keys<T: Default + serde::Serialize>() -> PyResult<Vec<String>> {
+    match serde_json::to_value(T::default()).map_err(internal)? {
+        Value::Object(map) => Ok(map.keys().cloned().collect()),
+        _ => Err(internal("a report that does not serialise to an object")),
+    }
+}
+
+/// A read-only property on class `C` for each top-level key of the report `R` that the class does not have yet
+/// (neither a getter of its own nor an inherited attribute): `read(object, key)` gives its value.
+fn add_key_properties<C: PyClass + PyTypeInfo, R: Default + serde::Serialize>(
+    py: Python<'_>,
+    read: fn(&Bound<'_, C>, &str) -> PyResult<Py<PyAny>>,
+) -> PyResult<()> {
+    let class = C::type_object(py);
+    let property = py.import("builtins")?.getattr("property")?;
+    for key in report_keys::<R>()? {
+        if class.hasattr(key.as_str())? {
+            continue;
+        }
+        let name = key.clone();
+        let getter = PyCFunction::new_closure(py, None, None, move |args: &Bound<'_, PyTuple>, _kwargs| {
+            let object = args.get_item(0)?;
+            read(object.cast::<C>()?, &name)
+        })?;
+        class.setattr(key.as_str(), property.call1((getter,))?)?;
+    }
+    Ok(())
+}
+
+/// The report keys of `Evaluation` and `Optimisation` that are not nested reports, as read-only properties that
+/// read the report's serialisation: a field added to a report is an attribute without a getter written here.
+pub(crate) fn install_report_attributes(py: Python<'_>) -> PyResult<()> {
+    add_key_properties::<Evaluation, EvaluationReport>(py, |object, key| {
+        let evaluation = object.get();
+        Ok(evaluation.serialised.field(object.py(), &evaluation.report, key)?.unbind())
+    })?;
+    add_key_properties::<Optimisation, OptimisationReport>(py, |object, key| {
+        let optimisation = object.get();
+        Ok(optimisation.serialised.field(object.py(), &optimisation.report, key)?.unbind())
+    })
 }

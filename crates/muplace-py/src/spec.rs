@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use muplace_geometry::Unreachable;
 use muplace_spec::options;
-use muplace_spec::{EvaluateOverrides, GenerationRecord, OptimiseOverrides};
+use muplace_spec::{EvaluateOverrides, GenerationRecord, OptimiseOverrides, PlacementReport};
 use numpy::PyArray2;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -16,7 +16,7 @@ use pyo3::prelude::*;
 use crate::arrays::matrix;
 use crate::device::{Device, parse_index};
 use crate::errors::{argument, spec_error};
-use crate::results::{Evaluation, Optimisation, Placement, quoted};
+use crate::results::{Evaluation, Optimisation, quoted};
 
 /// How often `optimise` re-attaches to Python between generations, to call `progress` and check for Ctrl-C.
 const ATTACH_INTERVAL: Duration = Duration::from_millis(50);
@@ -148,8 +148,8 @@ impl Spec {
 
     /// The spec's own `[placement]`, or None.
     #[getter]
-    fn placement(&self) -> Option<Placement> {
-        self.inner.placement.as_ref().map(|p| Placement { report: p.into() })
+    fn placement(&self) -> Option<PlacementReport> {
+        self.inner.placement.as_ref().map(PlacementReport::from)
     }
 
     /// `[evaluate] index`.

@@ -18,6 +18,11 @@
 //! - EW samplings are kept the same way, per parts, resolution and caps (the sampling cache,
 //!   [`SAMPLE_CACHE_CAPACITY`] samplings and [`SAMPLE_CACHE_MAX_SAMPLES`] samples at most): a service that
 //!   evaluates the same EW at many placements, or a sweep over devices, samples it once.
+//! - Feature `python` (enabled by the Python binding only): the report structs the binding returns as they are
+//!   (`PlacementReport`, `MountReport`, `OptimiserReport`, `SensitivityReport`, and muplace-geometry's part and
+//!   histogram) are `#[pyclass(get_all)]`, so a field added to one is a Python attribute without a change to the
+//!   binding; their `to_dict()`, `__repr__` and `to_toml()` are in the `python` module. The composite reports derive
+//!   `Default` under it, whose serialisation names the keys the binding turns into attributes.
 //! - Nothing here prints, reads the terminal or installs signal handlers: progress comes out through a callback,
 //!   cancellation goes in through an `AtomicBool`.
 
@@ -34,6 +39,8 @@ mod mount;
 mod multi;
 pub mod options;
 mod placed;
+#[cfg(feature = "python")]
+mod python;
 mod raw;
 mod report;
 mod run;

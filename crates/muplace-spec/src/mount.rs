@@ -12,6 +12,15 @@ use serde::{Deserialize, Serialize};
 /// the kinematic origin lies at `CG + Rᵀ·(−origin − position)` in the EW frame, and the device's axes are the EW's
 /// axes turned by `Rᵀ`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "python", derive(Default))]
+#[cfg_attr(feature = "python", pyo3::pyclass(get_all, frozen, eq, name = "Mount", module = "muplace._muplace"))]
+#[cfg_attr(
+    feature = "python",
+    expect(
+        clippy::unsafe_derive_deserialize,
+        reason = "the unsafe methods are pyo3's generated getters; the data has no invariant"
+    )
+)]
 pub struct MountReport {
     /// Where the device's kinematic origin (for the PHANToM family the centre of the base yaw joint) lies in the
     /// EW frame, mm.

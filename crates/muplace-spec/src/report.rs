@@ -9,6 +9,15 @@ use crate::MountReport;
 
 /// A placement as reported: CG position, quaternion and rotation matrix.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "python", derive(Default))]
+#[cfg_attr(feature = "python", pyo3::pyclass(get_all, frozen, eq, name = "Placement", module = "muplace._muplace"))]
+#[cfg_attr(
+    feature = "python",
+    expect(
+        clippy::unsafe_derive_deserialize,
+        reason = "the unsafe methods are pyo3's generated getters; the data has no invariant"
+    )
+)]
 pub struct PlacementReport {
     /// CG position, user frame, mm.
     pub position_mm: [f64; 3],
@@ -58,6 +67,7 @@ pub type HistogramReport = muplace_geometry::Histogram;
 
 /// The object of `muplace evaluate --json` (docs/model.md#reports).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "python", derive(Default))]
 pub struct EvaluationReport {
     /// Device model.
     pub device: String,
@@ -111,6 +121,15 @@ impl EvaluationReport {
 
 /// How the optimiser ran.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "python", derive(Default))]
+#[cfg_attr(feature = "python", pyo3::pyclass(get_all, frozen, eq, name = "OptimiserInfo", module = "muplace._muplace"))]
+#[cfg_attr(
+    feature = "python",
+    expect(
+        clippy::unsafe_derive_deserialize,
+        reason = "the unsafe methods are pyo3's generated getters; the data has no invariant"
+    )
+)]
 pub struct OptimiserReport {
     /// Method name.
     pub method: String,
@@ -128,6 +147,14 @@ pub struct OptimiserReport {
 
 /// μ_v after a small move of the optimum.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "python", pyo3::pyclass(get_all, frozen, eq, name = "Sensitivity", module = "muplace._muplace"))]
+#[cfg_attr(
+    feature = "python",
+    expect(
+        clippy::unsafe_derive_deserialize,
+        reason = "the unsafe methods are pyo3's generated getters; the data has no invariant"
+    )
+)]
 pub struct SensitivityReport {
     /// `x`, `y`, `z`, `rx`, `ry` or `rz`.
     pub axis: String,
@@ -150,6 +177,7 @@ impl From<muplace_optim::Sensitivity> for SensitivityReport {
 /// The object of `muplace optimise --json` (docs/model.md#reports): the evaluation keys of the best placement, plus
 /// more.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "python", derive(Default))]
 pub struct OptimisationReport {
     /// The evaluation of the best placement.
     #[serde(flatten)]
