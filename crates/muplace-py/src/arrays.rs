@@ -95,14 +95,12 @@ impl<'a> Layout<'a> {
         match self {
             Self::Columns([x, y, z]) => return [&x[start..start + n], &y[start..start + n], &z[start..start + n]],
             Self::Rows(flat) => {
-                for column in buffer.iter_mut() {
-                    column.clear();
-                    column.reserve(n);
-                }
-                for row in flat[3 * start..3 * (start + n)].chunks_exact(3) {
-                    buffer[0].push(row[0]);
-                    buffer[1].push(row[1]);
-                    buffer[2].push(row[2]);
+                // One pass per column over the block's rows (in cache): exact-size iterators, no bounds or
+                // capacity checks per value.
+                let rows = &flat[3 * start..3 * (start + n)];
+                for (column, out) in buffer.iter_mut().enumerate() {
+                    out.clear();
+                    out.extend(rows.chunks_exact(3).map(|row| row[column]));
                 }
             }
             Self::Strided(view) => {
@@ -131,14 +129,15 @@ pub(crate) fn for_blocks<T: Send>(
 ) {
     let rows = view.nrows();
     let layout = Layout::of(view);
-    let run = |block: usize, out: &mut [T], flags: &mut [bool]| {
+    // Each worker thread keeps its three column buffers from block to block.
+    let buffers = || [Vec::with_capacity(BLOCK_ROWS), Vec::with_capacity(BLOCK_ROWS), Vec::with_capacity(BLOCK_ROWS)];
+    let run = |buffer: &mut [Vec<f64>; 3], block: usize, out: &mut [T], flags: &mut [bool]| {
         let start = block * BLOCK_ROWS;
         let n = (rows - start).min(BLOCK_ROWS);
-        let mut buffer = [Vec::new(), Vec::new(), Vec::new()];
-        kernel(layout.block(start, n, &mut buffer), out, flags);
+        kernel(layout.block(start, n, buffer), out, flags);
     };
     if rows <= BLOCK_ROWS {
-        return run(0, out, flags.unwrap_or_default());
+        return run(&mut buffers(), 0, out, flags.unwrap_or_default());
     }
     let block_len = BLOCK_ROWS * width;
     match flags {
@@ -146,8 +145,11 @@ pub(crate) fn for_blocks<T: Send>(
             .par_chunks_mut(block_len)
             .zip(flags.par_chunks_mut(BLOCK_ROWS))
             .enumerate()
-            .for_each(|(block, (out, flags))| run(block, out, flags)),
-        None => out.par_chunks_mut(block_len).enumerate().for_each(|(block, out)| run(block, out, &mut [])),
+            .for_each_init(buffers, |buffer, (block, (out, flags))| run(buffer, block, out, flags)),
+        None => out
+            .par_chunks_mut(block_len)
+            .enumerate()
+            .for_each_init(buffers, |buffer, (block, out)| run(buffer, block, out, &mut [])),
     }
 }
 
