@@ -671,6 +671,21 @@ figure to compare with the goals; every ratio against scipy's DE was measured un
   requests/s; the shoulder 61–70 requests/s under this load, bounded by sampling its EW (29 310 samples and the
   companion sampling for `mu_v_error`) on every request, which the device cache does not touch: the goal of
   120 requests/s is not met on this loaded machine (see the table above for this run's figures).
+- **The binding, `Device.manipulability`** (`crates/muplace-py/src/arrays.rs`): the rows are read from the numpy
+  buffer in blocks of 4 096, never copied whole (Fortran order in place; C order, numpy's default and this script's
+  points, copied block by block into three column buffers that each worker thread keeps, one exact-size pass per
+  column; any other strides through ndarray's strided views), and each block goes through the device's batch
+  kernel (`ManipulabilityField::at_batch`) on rayon's threads with the GIL released, into preallocated μ and
+  reachability arrays; results are bit for bit the point-by-point ones. `ik`, `fk`, `jacobian` and
+  `within_limits` take the same blocks, threads and preallocated outputs, with the device called per row inside
+  a block (the device layer has no batched inverse or forward kinematics). Instructions per call on the 1 M A2
+  points with one thread (`valgrind --tool=callgrind`, a run with two calls minus a run with one): C order 96–101 M
+  before the per-column copy, 73 M after; Fortran order, i.e. the kernel on the buffer as it is plus the output
+  arrays, 68 M: the C-order copy adds about 7 % to the kernel's work; a strided view (`points[::2]` of a larger
+  array) costs 121 M. CPU time per call under load 5–7 (user + sys, best of 15): C order 10.6 ms and Fortran order
+  8.9 ms against 8.4 ms for criterion's `point_cube_a2/analytic_batch` (one thread) at the same time, 1.26× and
+  1.06×; the RW box 13.4 ms against 11.6 ms, 1.15×. The wall-time ratio to the two-thread kernel in the goals
+  table is this run's.
 
 ## What the profiles showed, and what was done
 
