@@ -122,7 +122,8 @@ def expand_sweep(text: str, base_dir: str | PathLike[str] | None = None, name: s
 
     Each case is a dict: ``case`` (int, from 0), ``case_id`` (str), ``name`` (str), ``run`` (``"optimise"`` or
     ``"evaluate"``), ``values`` (dict of the varied keys in column order, None where a case sets none), ``spec``
-    (the case's spec TOML) and ``base_dir`` (str). ``base_dir`` is the folder that a ``base`` path is relative
+    (the case's spec TOML), ``base_dir`` (str) and ``devices`` (the names of its ``[[device]]`` entries, which
+    decide its result columns; empty for one device). ``base_dir`` is the folder that a ``base`` path is relative
     to (default: the current folder). A bad sweep or case raises ``SpecError``.
     """
 
@@ -131,8 +132,9 @@ def run_sweep_case(case: dict[str, Any]) -> dict[str, Any]:
     ``muplace sweep`` writes for it (``error`` None). Releases the GIL; Ctrl-C stops it with
     ``KeyboardInterrupt``."""
 
-def sweep_result_columns(run: str) -> list[str]:
-    """The result columns of a case of ``run`` (``"optimise"`` or ``"evaluate"``), then ``error``."""
+def sweep_result_columns(run: str, devices: list[str] | None = None) -> list[str]:
+    """The result columns of a case of ``run`` (``"optimise"`` or ``"evaluate"``) whose spec places ``devices``
+    (its ``[[device]]`` names; none for one device), then ``error``."""
 
 def sweep_journal_path(out: str | PathLike[str]) -> str:
     """The journal beside the table ``out``: ``out`` + ``.journal.jsonl``."""
