@@ -83,6 +83,16 @@ pub struct SerialChain {
     motor_box: Vec<[f64; 2]>,
 }
 
+/// Whether motor `k` drives joint `k` alone (column and row `k` of the actuation map are the unit vector) and
+/// no coupled limit involves it: then the motor is the joint, free within the joint's range.
+fn drives_alone(actuation: &DMatrix<f64>, coupled: &[(Vec<f64>, f64)], k: usize) -> bool {
+    let n = actuation.nrows();
+    let unit = |i: usize| f64::from(u8::from(i == k));
+    (0..n).all(|i| (actuation[(i, k)] - unit(i)).abs() < f64::EPSILON)
+        && (0..n).all(|i| (actuation[(k, i)] - unit(i)).abs() < f64::EPSILON)
+        && coupled.iter().all(|(c, _)| c[k] == 0.0)
+}
+
 /// The key a chain's structural errors are reported under.
 fn bad(key: &'static str, message: impl Into<String>) -> CoreError {
     CoreError::BadKey { key, message: message.into() }
@@ -229,18 +239,48 @@ impl SerialChain {
             }
             // A revolute motor that drives its joint alone, free of coupled limits, with a range of a turn or
             // more reaches every angle: one turn of samples covers it.
-            let unit = |i: usize| f64::from(u8::from(i == k));
-            let direct = (0..n).all(|i| (actuation[(i, k)] - unit(i)).abs() < f64::EPSILON)
-                && (0..n).all(|i| (actuation[(k, i)] - unit(i)).abs() < f64::EPSILON)
-                && coupled.iter().all(|(c, _)| c[k] == 0.0);
             let turn = 2.0 * std::f64::consts::PI;
-            if direct && joints[k].kind == JointKind::Revolute && m[1] - m[0] > turn {
+            if drives_alone(&actuation, &coupled, k) && joints[k].kind == JointKind::Revolute && m[1] - m[0] > turn {
                 let centre = 0.5 * (m[0] + m[1]);
                 *m = [centre - 0.5 * turn, centre + 0.5 * turn];
             }
         }
         let direct = actuation == DMatrix::identity(n, n);
         Ok(Self { joints, tail, tip, actuation, direct, coupled, coupled_user: coupled_limits, motor_box })
+    }
+
+    /// The first joint's axis in the base frame (a point on it and its direction) when the whole chain turns
+    /// about it: a revolute joint whose range covers a full turn, driven alone by the first motor, in no coupled
+    /// limit. Turning it turns the tip, every joint axis and so the translational Jacobian rigidly about the
+    /// axis, which leaves the Jacobian's singular values (every μ) and the admissibility of the other motors
+    /// unchanged: the chain's μ map is a solid of revolution about this axis.
+    pub(crate) fn revolution_axis(&self) -> Option<(Point3<f64>, Unit<Vector3<f64>>)> {
+        let j = &self.joints[0];
+        let full = j.range[1] - j.range[0] >= 2.0 * std::f64::consts::PI - 1e-12;
+        (j.kind == JointKind::Revolute && full && drives_alone(&self.actuation, &self.coupled, 0))
+            .then(|| (Point3::from(j.origin.translation.vector), j.origin.rotation * j.axis))
+    }
+
+    /// How many of the last joints move nothing: revolute joints driven alone by their motor, in no coupled
+    /// limit, whose axis passes through the tip (whatever the joints after them, which move nothing either, do).
+    /// Their Jacobian columns are zero and any angle in their range leaves the tip and μ where they are. At most
+    /// all but two joints.
+    pub(crate) fn idle_tail(&self) -> usize {
+        let n = self.joints.len();
+        // The tip in the frame the joint's motion turns (after its fixed origin).
+        let mut p = self.tail * self.tip;
+        let mut idle = 0;
+        for (k, j) in self.joints.iter().enumerate().rev() {
+            let off_axis = j.axis.cross(&p.coords).norm();
+            let on_axis = off_axis <= 1e-9 * (1.0 + p.coords.norm());
+            if idle + 2 >= n || j.kind != JointKind::Revolute || !on_axis || !drives_alone(&self.actuation, &self.coupled, k)
+            {
+                break;
+            }
+            idle += 1;
+            p = j.origin * p;
+        }
+        idle
     }
 
     /// The movable joints, base to tip.

@@ -55,6 +55,13 @@ pub const SAMPLES_PER_VOXEL: f64 = 1.0;
 /// Samples per voxel of the map's box for chains with more than three motors.
 pub const SAMPLES_PER_BOX_VOXEL: f64 = 8.0;
 
+/// Cells of the (r, z) table per voxel edge, for a chain whose map is a solid of revolution
+/// ([`SerialChain::revolution_axis`]).
+pub const TABLE_CELLS_PER_VOXEL: f64 = 4.0;
+
+/// Samples per cell of the (r, z) table's rectangle, for a chain whose map is a solid of revolution.
+pub const SAMPLES_PER_TABLE_CELL: f64 = 8.0;
+
 /// Samples of the pilot run that sizes the box and the density.
 const PILOT: u64 = 1 << 16;
 
@@ -102,6 +109,122 @@ pub(crate) fn sample(motor_box: &[[f64; 2]], i: u64, out: &mut [f64]) {
     for (d, (m, [lo, hi])) in out.iter_mut().zip(motor_box).enumerate() {
         *m = lo + (hi - lo) * halton(i, d);
     }
+}
+
+/// The motor coordinates (internal units) of Halton sample `i` with only the motors in `free` drawn (the `d`-th
+/// of them from the Halton coordinate `d`), written into `out`; the others keep the values `out` holds.
+#[inline]
+fn sample_free(motor_box: &[[f64; 2]], free: &[usize], i: u64, out: &mut [f64]) {
+    for (d, &k) in free.iter().enumerate() {
+        let [lo, hi] = motor_box[k];
+        out[k] = lo + (hi - lo) * halton(i, d);
+    }
+}
+
+/// The half plane of a chain whose map is a solid of revolution about its first joint's axis, cut into square
+/// cells: distance `r` from the axis by height `z` along it.
+#[derive(Debug, Clone)]
+struct Revolution {
+    /// A point on the axis and its direction, base frame.
+    centre: Point3<f64>,
+    axis: nalgebra::Vector3<f64>,
+    /// The height of the table's first row, mm.
+    z0: f64,
+    /// Cells per mm.
+    per_mm: f64,
+    /// Cells along r and along z.
+    nr: usize,
+    nz: usize,
+}
+
+impl Revolution {
+    /// The table covering the box `lo` + `dims` voxels of `voxel_mm`, for a chain of more than three motors whose
+    /// first joint turns it about an axis ([`SerialChain::revolution_axis`]); `None` otherwise.
+    fn new(chain: &SerialChain, lo: &[f64; 3], dims: &[usize; 3], voxel_mm: f64) -> Option<Self> {
+        if chain.motor_count() <= 3 {
+            return None;
+        }
+        let (centre, axis) = chain.revolution_axis()?;
+        let axis = axis.into_inner();
+        let (mut z_lo, mut z_hi, mut r_hi) = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
+        // Height is linear and distance from a line convex: both take their extremes over the box at corners.
+        for corner in 0..8_usize {
+            let p = Point3::from(std::array::from_fn(|a| lo[a] + ((corner >> a) & 1) as f64 * dims[a] as f64 * voxel_mm));
+            let d = p - centre;
+            let z = d.dot(&axis);
+            z_lo = z_lo.min(z);
+            z_hi = z_hi.max(z);
+            r_hi = r_hi.max((d - axis * z).norm());
+        }
+        let cell = voxel_mm / TABLE_CELLS_PER_VOXEL;
+        let count = |extent: f64| (extent / cell).ceil().max(1.0) as usize;
+        Some(Self { centre, axis, z0: z_lo, per_mm: 1.0 / cell, nr: count(r_hi), nz: count(z_hi - z_lo) })
+    }
+
+    fn cells(&self) -> usize {
+        self.nr * self.nz
+    }
+
+    /// The cell holding the circle about the axis through `p`, or `None` outside the table.
+    #[inline]
+    fn cell(&self, p: &Point3<f64>) -> Option<usize> {
+        let d = p - self.centre;
+        let z = d.dot(&self.axis);
+        let r = (d - self.axis * z).norm();
+        let (fr, fz) = (r * self.per_mm, (z - self.z0) * self.per_mm);
+        // NaN fails the range tests too.
+        if !((0.0..self.nr as f64).contains(&fr) && (0.0..self.nz as f64).contains(&fz)) {
+            return None;
+        }
+        Some(fr as usize + self.nr * fz as usize)
+    }
+}
+
+/// Per cell (of `cells`, found by `cell`) and index the best μ of the admissible samples `1..=samples` whose
+/// tip falls into it, NaN where none does: the motors in `free` drawn from the Halton sequence, the others at the
+/// middle of their ranges.
+fn best_sampled(
+    chain: &SerialChain,
+    samples: u64,
+    free: &[usize],
+    cells: usize,
+    cell: impl Fn(&Point3<f64>) -> Option<usize> + Sync,
+) -> [Vec<f32>; 3] {
+    let n = chain.motor_count();
+    let motor_box = chain.motor_box();
+    let best: [Vec<AtomicU32>; 3] = std::array::from_fn(|_| (0..cells).map(|_| AtomicU32::new(0)).collect());
+    let blocks = samples.div_ceil(BLOCK);
+    (0..blocks).into_par_iter().for_each(|b| {
+        let mut motor = [0.0; MAX_SERIAL_JOINTS];
+        for (m, [lo, hi]) in motor.iter_mut().zip(motor_box) {
+            *m = 0.5 * (lo + hi);
+        }
+        let end = ((b + 1) * BLOCK).min(samples);
+        for i in (b * BLOCK + 1)..=end {
+            sample_free(motor_box, free, i, &mut motor[..n]);
+            if !chain.admissible(&motor[..n]) {
+                continue;
+            }
+            let (tip, gram, _) = chain.tip_and_gram(&motor[..n]);
+            let Some(v) = cell(&tip) else { continue };
+            let sv = singular_values_from_gram(&gram);
+            for (k, index) in ManipulabilityIndex::ALL.into_iter().enumerate() {
+                let mu = index.from_singular_values(sv);
+                let mu = if mu.is_finite() { mu.max(0.0) as f32 } else { 0.0 };
+                // μ ≥ 0, so its bits order like it; one more, so that 0 is "not reached".
+                best[k][v].fetch_max(mu.to_bits() + 1, Ordering::Relaxed);
+            }
+        }
+    });
+    best.map(|codes| {
+        codes
+            .into_par_iter()
+            .map(|c| match c.into_inner() {
+                0 => f32::NAN,
+                code => f32::from_bits(code - 1),
+            })
+            .collect()
+    })
 }
 
 /// The singular values of a 3×n Jacobian from its Gram matrix `G = J·Jᵀ`: the square roots of G's eigenvalues,
@@ -204,6 +327,8 @@ impl VoxelPlan {
             let motor_volume: f64 = motor_box.iter().map(|[a, b]| b - a).product();
             let columns: f64 = norms[..3].iter().map(|c| c * 1.1).product();
             SAMPLES_PER_VOXEL * motor_volume * columns / voxel_mm.powi(3)
+        } else if let Some(revolution) = Revolution::new(chain, &lo, &dims, voxel_mm) {
+            SAMPLES_PER_TABLE_CELL * revolution.cells() as f64
         } else {
             SAMPLES_PER_BOX_VOXEL * voxels as f64
         };
@@ -386,41 +511,23 @@ impl VoxelMap {
         self.start = cells.par_iter().map(|c| c.start).collect();
     }
 
-    /// More motors: per voxel and index the best μ of the samples that fell into it.
+    /// More motors: per voxel and index the best μ of the samples that fell into it; for a chain whose map is a
+    /// solid of revolution, the best μ of the table cell holding the circle through the voxel's centre. The
+    /// joints at the tip that move nothing ([`SerialChain::idle_tail`]) stay at the middle of their ranges.
     fn build_best_sampled(&mut self, chain: &SerialChain) {
-        let voxels = self.voxel_count();
         let n = chain.motor_count();
-        let motor_box = chain.motor_box();
-        let best: [Vec<AtomicU32>; 3] = std::array::from_fn(|_| (0..voxels).map(|_| AtomicU32::new(0)).collect());
-        let blocks = self.samples.div_ceil(BLOCK);
-        (0..blocks).into_par_iter().for_each(|b| {
-            let mut motor = [0.0; MAX_SERIAL_JOINTS];
-            let end = ((b + 1) * BLOCK).min(self.samples);
-            for i in (b * BLOCK + 1)..=end {
-                sample(motor_box, i, &mut motor[..n]);
-                if !chain.admissible(&motor[..n]) {
-                    continue;
-                }
-                let (tip, gram, _) = chain.tip_and_gram(&motor[..n]);
-                let Some(v) = self.cell(&tip) else { continue };
-                let sv = singular_values_from_gram(&gram);
-                for (k, index) in ManipulabilityIndex::ALL.into_iter().enumerate() {
-                    let mu = index.from_singular_values(sv);
-                    let mu = if mu.is_finite() { mu.max(0.0) as f32 } else { 0.0 };
-                    // μ ≥ 0, so its bits order like it; one more, so that 0 is "not reached".
-                    best[k][v].fetch_max(mu.to_bits() + 1, Ordering::Relaxed);
-                }
-            }
-        });
-        self.mu = best.map(|codes| {
-            codes
-                .into_par_iter()
-                .map(|c| match c.into_inner() {
-                    0 => f32::NAN,
-                    code => f32::from_bits(code - 1),
-                })
-                .collect()
-        });
+        let moving = n - chain.idle_tail();
+        let Some(revolution) = Revolution::new(chain, &self.lo, &self.dims, self.voxel_mm) else {
+            let free: Vec<usize> = (0..moving).collect();
+            self.mu = best_sampled(chain, self.samples, &free, self.voxel_count(), |p| self.cell(p));
+            return;
+        };
+        // The first motor turns the map about the axis: the others are drawn with it at the middle of its turn.
+        let free: Vec<usize> = (1..moving).collect();
+        let table = best_sampled(chain, self.samples, &free, revolution.cells(), |p| revolution.cell(p));
+        let cells: Vec<Option<usize>> =
+            (0..self.voxel_count()).into_par_iter().map(|v| revolution.cell(&self.centre(v))).collect();
+        self.mu = table.map(|t| cells.par_iter().map(|c| c.map_or(f32::NAN, |c| t[c])).collect());
     }
 
     fn voxel_count(&self) -> usize {
@@ -470,9 +577,23 @@ impl VoxelMap {
 
     /// μ in the voxel containing `p` (base frame, mm) read from `values` (one of [`VoxelMap::values`], fetched
     /// once by a batch loop), NaN outside the box or where the map does not reach it.
+    ///
+    /// The same voxel as [`VoxelMap::cell`], found without a branch but the (never failing) bounds check: the
+    /// three range tests are combined into one mask and a point outside reads voxel 0 and is masked to NaN, so
+    /// that a batch loop runs straight through.
     #[inline]
     pub(crate) fn value_in(&self, values: &[f32], p: &Point3<f64>) -> f32 {
-        self.cell(p).map_or(f32::NAN, |v| values[v])
+        let mut inside = true;
+        let (mut index, mut stride) = (0_usize, 1_usize);
+        for a in 0..3 {
+            let f = (p[a] - self.lo[a]) * self.per_mm;
+            // NaN fails both comparisons.
+            inside &= (f >= 0.0) & (f < self.dims[a] as f64);
+            index = index.wrapping_add((f as usize).wrapping_mul(stride));
+            stride = stride.wrapping_mul(self.dims[a]);
+        }
+        let mu = values.get(if inside { index } else { 0 }).copied().unwrap_or(f32::NAN);
+        if inside { mu } else { f32::NAN }
     }
 
     /// μ of `index` in the voxel containing `p` (base frame, mm), `None` where the map does not reach it.
