@@ -33,7 +33,7 @@ const MAGIC: &[u8; 8] = b"MUPLVOXM";
 pub const MAP_FORMAT_VERSION: u32 = 1;
 
 /// The map algorithm's version, part of the key: bump when the way a map is built changes its values.
-const MAP_ALGORITHM: u32 = 2;
+const MAP_ALGORITHM: u32 = 3;
 
 /// Where the caller said maps are cached ([`set_map_cache_dir`]).
 #[derive(Debug, Clone)]

@@ -273,7 +273,10 @@ impl SerialChain {
         for (k, j) in self.joints.iter().enumerate().rev() {
             let off_axis = j.axis.cross(&p.coords).norm();
             let on_axis = off_axis <= 1e-9 * (1.0 + p.coords.norm());
-            if idle + 2 >= n || j.kind != JointKind::Revolute || !on_axis || !drives_alone(&self.actuation, &self.coupled, k)
+            if idle + 2 >= n
+                || j.kind != JointKind::Revolute
+                || !on_axis
+                || !drives_alone(&self.actuation, &self.coupled, k)
             {
                 break;
             }

@@ -436,13 +436,7 @@ impl Device for SerialDevice {
         let n = crate::batch::checked_batch_len(xs, ys, zs, mu, reachable);
         let map = self.map();
         let values = map.values(index);
-        let o = frame.origin_mm();
-        let (xs, ys, zs, mu, reachable) = (&xs[..n], &ys[..n], &zs[..n], &mut mu[..n], &mut reachable[..n]);
-        for i in 0..n {
-            let at = map.value_in(values, &Point::new(xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]));
-            mu[i] = f64::from(at);
-            reachable[i] = !at.is_nan();
-        }
+        map.store_values(values, frame.origin_mm(), &xs[..n], &ys[..n], &zs[..n], &mut mu[..n], &mut reachable[..n]);
     }
 
     fn sum_reachable_user(
@@ -457,19 +451,7 @@ impl Device for SerialDevice {
         let n = crate::batch::checked_point_len(xs, ys, zs);
         let map = self.map();
         let values = map.values(index);
-        let o = frame.origin_mm();
-        let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
-        let mut count = 0;
-        let mut total = *sum;
-        for i in 0..n {
-            let mu = map.value_in(values, &Point::new(xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]));
-            // Adding 0 where the map does not reach leaves the sum as skipping the point would: no branch.
-            let reached = !mu.is_nan();
-            total += if reached { f64::from(mu) } else { 0.0 };
-            count += u64::from(reached);
-        }
-        *sum = total;
-        count
+        map.sum_reached(values, frame.origin_mm(), &xs[..n], &ys[..n], &zs[..n], sum)
     }
 
     fn workspace_bounds(&self) -> (Point, Point) {

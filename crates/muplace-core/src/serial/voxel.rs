@@ -149,7 +149,8 @@ impl Revolution {
         let (mut z_lo, mut z_hi, mut r_hi) = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
         // Height is linear and distance from a line convex: both take their extremes over the box at corners.
         for corner in 0..8_usize {
-            let p = Point3::from(std::array::from_fn(|a| lo[a] + ((corner >> a) & 1) as f64 * dims[a] as f64 * voxel_mm));
+            let p =
+                Point3::from(std::array::from_fn(|a| lo[a] + ((corner >> a) & 1) as f64 * dims[a] as f64 * voxel_mm));
             let d = p - centre;
             let z = d.dot(&axis);
             z_lo = z_lo.min(z);
@@ -207,10 +208,7 @@ fn best_sampled(
             }
             let (tip, gram, _) = chain.tip_and_gram(&motor[..n]);
             let Some(v) = cell(&tip) else { continue };
-            let sv = singular_values_from_gram(&gram);
-            for (k, index) in ManipulabilityIndex::ALL.into_iter().enumerate() {
-                let mu = index.from_singular_values(sv);
-                let mu = if mu.is_finite() { mu.max(0.0) as f32 } else { 0.0 };
+            for (k, mu) in mu_from_gram(&gram).into_iter().enumerate() {
                 // μ ≥ 0, so its bits order like it; one more, so that 0 is "not reached".
                 best[k][v].fetch_max(mu.to_bits() + 1, Ordering::Relaxed);
             }
@@ -377,6 +375,12 @@ const NEWTON_STEPS: usize = 12;
 /// at `target` (within 10⁻⁶ mm), or `None` when it does not converge or ends outside the joint ranges and the
 /// coupled limits.
 pub(crate) fn newton(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) -> Option<[f64; 3]> {
+    newton_and_mu(chain, from, target).map(|(m, _)| m)
+}
+
+/// [`newton`], with μ of the three indices at the solution (in [`ManipulabilityIndex::ALL`]'s order) from the
+/// Jacobian the last step computed there.
+fn newton_and_mu(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) -> Option<([f64; 3], [f32; 3])> {
     let mut m = from;
     let mut columns = [nalgebra::Vector3::zeros(); MAX_SERIAL_JOINTS];
     for _ in 0..NEWTON_STEPS {
@@ -386,7 +390,11 @@ pub(crate) fn newton(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) 
             return None;
         }
         if err.norm() < 1e-6 {
-            return chain.admissible(&m).then_some(m);
+            if !chain.admissible(&m) {
+                return None;
+            }
+            let gram = columns[..3].iter().fold(Matrix3::zeros(), |g, c| g + c * c.transpose());
+            return Some((m, mu_from_gram(&gram)));
         }
         let j = Matrix3::from_columns(&columns[..3]);
         let step = j.try_inverse()? * err;
@@ -397,10 +405,9 @@ pub(crate) fn newton(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) 
     None
 }
 
-/// μ of the three indices (in [`ManipulabilityIndex::ALL`]'s order) at motor coordinates `motor`.
-fn mu_of(chain: &SerialChain, motor: &[f64]) -> [f32; 3] {
-    let (_, gram, _) = chain.tip_and_gram(motor);
-    let sv = singular_values_from_gram(&gram);
+/// μ of the three indices (in [`ManipulabilityIndex::ALL`]'s order) from the Gram matrix of the Jacobian.
+fn mu_from_gram(gram: &Matrix3<f64>) -> [f32; 3] {
+    let sv = singular_values_from_gram(gram);
     ManipulabilityIndex::ALL.map(|index| {
         let mu = index.from_singular_values(sv);
         if mu.is_finite() { mu.max(0.0) as f32 } else { 0.0 }
@@ -414,6 +421,103 @@ fn slot(index: ManipulabilityIndex) -> usize {
         ManipulabilityIndex::InverseCondition => 0,
         ManipulabilityIndex::Yoshikawa => 1,
         ManipulabilityIndex::MinSingularValue => 2,
+    }
+}
+
+/// A voxel grid's constants: the box's low corner (mm), voxels per mm and the voxel counts as floats.
+#[derive(Debug, Clone, Copy)]
+struct Grid {
+    lo: [f64; 3],
+    per_mm: f64,
+    dims: [f64; 3],
+}
+
+impl Grid {
+    /// μ in the voxel containing `p` read from `values`, NaN outside the box or where not reached.
+    ///
+    /// The same voxel as [`VoxelMap::cell`], found without a branch but the (never failing) bounds check: the
+    /// three range tests are combined into one mask, the voxel's index is formed in floating point (whole numbers
+    /// below 2⁵³, so exactly) and converted once, and a point outside reads voxel 0 and is masked to NaN.
+    #[inline(always)]
+    fn value(&self, values: &[f32], p: [f64; 3]) -> f32 {
+        let (index, inside) = self.index(p);
+        let mu = values.get(index).copied().unwrap_or(f32::NAN);
+        if inside { mu } else { f32::NAN }
+    }
+
+    /// The index of the voxel containing `p` and whether `p` is inside the box (if not, the index is 0).
+    #[inline(always)]
+    fn index(&self, p: [f64; 3]) -> (usize, bool) {
+        let mut inside = true;
+        let mut at = [0.0; 3];
+        for a in 0..3 {
+            let f = (p[a] - self.lo[a]) * self.per_mm;
+            // NaN fails both comparisons.
+            inside &= (f >= 0.0) & (f < self.dims[a]);
+            at[a] = f.floor();
+        }
+        let index = at[0] + self.dims[0] * (at[1] + self.dims[1] * at[2]);
+        // Inside the box the index is a whole number in [0, voxels), voxels < 2³¹ (`MAX_VOXELS`).
+        (if inside { index as i32 as usize } else { 0 }, inside)
+    }
+}
+
+/// The loop of [`VoxelMap::sum_reached`] as a `pulp` operation, compiled for each instruction-set level.
+struct SumLoop<'a> {
+    grid: Grid,
+    values: &'a [f32],
+    origin: [f64; 3],
+    xs: &'a [f64],
+    ys: &'a [f64],
+    zs: &'a [f64],
+    sum: f64,
+}
+
+impl pulp::WithSimd for SumLoop<'_> {
+    type Output = (f64, u64);
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> (f64, u64) {
+        let Self { grid, values, origin: o, xs, ys, zs, mut sum } = self;
+        let n = xs.len().min(ys.len()).min(zs.len());
+        let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
+        let mut count = 0;
+        for i in 0..n {
+            let mu = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
+            // Adding 0 where the map does not reach leaves the sum as skipping the point would: no branch.
+            let reached = !mu.is_nan();
+            sum += if reached { f64::from(mu) } else { 0.0 };
+            count += u64::from(reached);
+        }
+        (sum, count)
+    }
+}
+
+/// The loop of [`VoxelMap::store_values`] as a `pulp` operation, compiled for each instruction-set level.
+struct StoreLoop<'a> {
+    grid: Grid,
+    values: &'a [f32],
+    origin: [f64; 3],
+    xs: &'a [f64],
+    ys: &'a [f64],
+    zs: &'a [f64],
+    mu: &'a mut [f64],
+    reachable: &'a mut [bool],
+}
+
+impl pulp::WithSimd for StoreLoop<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let Self { grid, values, origin: o, xs, ys, zs, mu, reachable } = self;
+        let n = xs.len().min(ys.len()).min(zs.len()).min(mu.len()).min(reachable.len());
+        let (xs, ys, zs, mu, reachable) = (&xs[..n], &ys[..n], &zs[..n], &mut mu[..n], &mut reachable[..n]);
+        for i in 0..n {
+            let at = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
+            mu[i] = f64::from(at);
+            reachable[i] = !at.is_nan();
+        }
     }
 }
 
@@ -471,8 +575,8 @@ impl VoxelMap {
         let solve = |v: usize, start: u32| -> Option<Solved> {
             let mut from = [0.0; 3];
             sample(motor_box, u64::from(start), &mut from);
-            let m = newton(chain, from, &self.centre(v))?;
-            Some(Solved { mu: mu_of(chain, &m), start })
+            let (_, mu) = newton_and_mu(chain, from, &self.centre(v))?;
+            Some(Solved { mu, start })
         };
         let mut cells: Vec<Solved> = nearest
             .par_iter()
@@ -575,25 +679,43 @@ impl VoxelMap {
         &self.mu[slot(index)]
     }
 
-    /// μ in the voxel containing `p` (base frame, mm) read from `values` (one of [`VoxelMap::values`], fetched
-    /// once by a batch loop), NaN outside the box or where the map does not reach it.
-    ///
-    /// The same voxel as [`VoxelMap::cell`], found without a branch but the (never failing) bounds check: the
-    /// three range tests are combined into one mask and a point outside reads voxel 0 and is masked to NaN, so
-    /// that a batch loop runs straight through.
+    /// The grid's constants, for a lookup loop to keep in registers.
     #[inline]
-    pub(crate) fn value_in(&self, values: &[f32], p: &Point3<f64>) -> f32 {
-        let mut inside = true;
-        let (mut index, mut stride) = (0_usize, 1_usize);
-        for a in 0..3 {
-            let f = (p[a] - self.lo[a]) * self.per_mm;
-            // NaN fails both comparisons.
-            inside &= (f >= 0.0) & (f < self.dims[a] as f64);
-            index = index.wrapping_add((f as usize).wrapping_mul(stride));
-            stride = stride.wrapping_mul(self.dims[a]);
-        }
-        let mu = values.get(if inside { index } else { 0 }).copied().unwrap_or(f32::NAN);
-        if inside { mu } else { f32::NAN }
+    fn grid(&self) -> Grid {
+        Grid { lo: self.lo, per_mm: self.per_mm, dims: self.dims.map(|d| d as f64) }
+    }
+
+    /// Adds to `sum`, in point order, μ (from `values`) at every point `(xs[i], ys[i], zs[i]) + origin` (base
+    /// frame, mm) the map reaches, and returns how many it reaches: the inner loop of μ_v, compiled for the
+    /// processor's widest instruction set (`crate::simd`; the same voxels and bits at every level).
+    pub(crate) fn sum_reached(
+        &self,
+        values: &[f32],
+        origin: [f64; 3],
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        sum: &mut f64,
+    ) -> u64 {
+        let (total, count) = crate::simd::run(SumLoop { grid: self.grid(), values, origin, xs, ys, zs, sum: *sum });
+        *sum = total;
+        count
+    }
+
+    /// μ (from `values`, NaN where not reached) and reachability at every point `(xs[i], ys[i], zs[i]) + origin`
+    /// (base frame, mm), written into `mu` and `reachable`, compiled as [`VoxelMap::sum_reached`] is.
+    #[expect(clippy::too_many_arguments, reason = "the values, the origin, the points as three slices and two outputs")]
+    pub(crate) fn store_values(
+        &self,
+        values: &[f32],
+        origin: [f64; 3],
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        mu: &mut [f64],
+        reachable: &mut [bool],
+    ) {
+        crate::simd::run(StoreLoop { grid: self.grid(), values, origin, xs, ys, zs, mu, reachable });
     }
 
     /// μ of `index` in the voxel containing `p` (base frame, mm), `None` where the map does not reach it.
@@ -675,6 +797,68 @@ mod tests {
         let three: Vec<f64> = (1..=4).map(|i| halton(i, 1)).collect();
         for (a, b) in three.iter().zip([1.0 / 3.0, 2.0 / 3.0, 1.0 / 9.0, 4.0 / 9.0]) {
             assert!((a - b).abs() < 1e-15, "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn the_lookup_loops_read_the_voxel_cell_finds_at_every_level() {
+        let dims = [5, 4, 3];
+        let voxels: usize = dims.iter().product();
+        // Every third voxel not reached; the others hold their index.
+        let values: Vec<f32> = (0..voxels).map(|v| if v % 3 == 0 { f32::NAN } else { v as f32 }).collect();
+        let map = VoxelMap {
+            lo: [-7.3, 2.1, 0.4],
+            voxel_mm: 0.7,
+            per_mm: 1.0 / 0.7,
+            dims,
+            mu: [values.clone(), values.clone(), values.clone()],
+            start: Vec::new(),
+            samples: 0,
+        };
+        // Points inside, on the voxel faces, just outside each face, far away and not a number.
+        let mut points = Vec::new();
+        for k in -2..=8 {
+            for j in -2..=10 {
+                for i in -2..=12 {
+                    let at = [i, j, k].map(|c| f64::from(c) * 0.35);
+                    points.push([at[0] - 7.3, at[1] + 2.1, at[2] + 0.4]);
+                }
+            }
+        }
+        points.extend([[f64::NAN, 3.0, 1.0], [-1.0, f64::INFINITY, 1.0], [1e300, 3.0, 1.0], [-5.0, 3.0, -1e-300]]);
+        let origin = [0.25, -0.5, 0.125];
+        let (xs, ys, zs): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+            points.iter().map(|p| p[0] - origin[0]).collect(),
+            points.iter().map(|p| p[1] - origin[1]).collect(),
+            points.iter().map(|p| p[2] - origin[2]).collect(),
+        );
+        let want: Vec<f32> = (0..points.len())
+            .map(|i| {
+                let p = Point3::new(xs[i] + origin[0], ys[i] + origin[1], zs[i] + origin[2]);
+                map.cell(&p).map_or(f32::NAN, |v| values[v])
+            })
+            .collect();
+        let (mut want_sum, mut want_count) = (0.5, 0);
+        for mu in want.iter().filter(|m| !m.is_nan()) {
+            want_sum += f64::from(*mu);
+            want_count += 1;
+        }
+        assert!(want_count > 100, "the points miss the reached voxels");
+        for &level in crate::simd::Level::ALL {
+            let ran = crate::simd::with_level(level, || {
+                let mut sum = 0.5;
+                let count = map.sum_reached(&values, origin, &xs, &ys, &zs, &mut sum);
+                assert_eq!((sum.to_bits(), count), (want_sum.to_bits(), want_count), "{level:?}");
+                let (mut mu, mut reachable) = (vec![0.0; xs.len()], vec![false; xs.len()]);
+                map.store_values(&values, origin, &xs, &ys, &zs, &mut mu, &mut reachable);
+                for i in 0..xs.len() {
+                    assert_eq!(mu[i].to_bits(), f64::from(want[i]).to_bits(), "{level:?} {:?}", points[i]);
+                    assert_eq!(reachable[i], !want[i].is_nan());
+                }
+            });
+            if ran.is_none() {
+                eprintln!("{level:?}: not on this processor");
+            }
         }
     }
 
