@@ -50,7 +50,7 @@ pub const MAX_SAMPLES: u64 = 1 << 31;
 
 /// The average count of samples per voxel at the sparsest configuration of a three-motor chain (a sample only
 /// starts Newton's method; the flood fill reaches the voxels it misses).
-pub const SAMPLES_PER_VOXEL: f64 = 1.0;
+pub const SAMPLES_PER_VOXEL: f64 = 0.25;
 
 /// Samples per voxel of the map's box for chains with more than three motors.
 pub const SAMPLES_PER_BOX_VOXEL: f64 = 8.0;
