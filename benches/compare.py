@@ -567,9 +567,21 @@ def render(r: dict, quick: bool, de_maxiter: int, threads: int) -> str:
         ("full report (`evaluate`), cube at 2 mm", "mu_v/cube_2mm_evaluate", False),
         ("optimise, cube", "optimise/cube", False),
         ("optimise, shoulder", "optimise/shoulder", False),
+        ("serial chain: the Omni-as-URDF voxel map at 2 mm (goal ≤ 2 s)", "serial_map/omni_urdf_2mm", False),
+        ("serial chain: the UR5's voxel map at 10 mm, a solid of revolution (goal ≤ 10 s)", "serial_map/ur5_dh_10mm",
+         False),
+        ("serial chain: voxel lookups, μ_v sum over 1 M cell centres of case A1 (goal ≤ 5 ns/pt)",
+         "serial_lookup/omni_urdf_sum_reachable", True),
     ]:
         w(f"| {stage} | `{name}` | {cell(name, per)} |")
     w("")
+    w("The serial maps are built once per chain and settings and then read from the map cache; the benchmarks "
+      "build them with the cache off, from the spec file, as a user's first evaluation does. Three motors (the "
+      "Omni): a quarter of a Halton sample per voxel at the sparsest, Newton's method to each voxel's centre and "
+      "neighbour rounds for the voxels no sample fell into. The UR5's first joint turns a full turn and its last "
+      "one moves nothing, so its four middle joints are sampled into an (r, z) table swept about the base axis "
+      "(docs/devices.md#the-serial-family). The field's reachability tools (Reuleaux, capability maps) report "
+      "minutes to hours per map.\n")
     w("## Scaling of μ_v with EW volume and resolution\n")
     w("| EW | samples | μ_v time | ns/sample |")
     w("|---|---|---|---|")

@@ -75,7 +75,8 @@ pub use registry::{
 pub use serial::{
     CacheMiss, ChainJoint, CoupledLimit, CoupledLimitKeys, DEFAULT_VOXEL_MM, DhConvention, JointKind,
     MAP_FORMAT_VERSION, MAX_SAMPLES, MAX_SERIAL_JOINTS, MAX_VOXELS, MapSource, SAMPLES_PER_BOX_VOXEL,
-    SAMPLES_PER_VOXEL, SerialChain, SerialDevice, SerialKeys, VoxelMap, VoxelPlan, map_cache_dir, set_map_cache_dir,
+    SAMPLES_PER_TABLE_CELL, SAMPLES_PER_VOXEL, SerialChain, SerialDevice, SerialKeys, TABLE_CELLS_PER_VOXEL, VoxelMap,
+    VoxelPlan, map_cache_dir, set_map_cache_dir,
 };
 pub use workspace::RealWorkspace;
 

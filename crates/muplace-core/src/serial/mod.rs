@@ -16,7 +16,10 @@ use serde::{Deserialize, Serialize};
 pub use cache::{CacheMiss, MAP_FORMAT_VERSION, map_cache_dir, set_map_cache_dir};
 pub use chain::{ChainJoint, CoupledLimit, JointKind, MAX_SERIAL_JOINTS, SerialChain};
 pub use source::DhConvention;
-pub use voxel::{MAX_SAMPLES, MAX_VOXELS, SAMPLES_PER_BOX_VOXEL, SAMPLES_PER_VOXEL, VoxelMap, VoxelPlan};
+pub use voxel::{
+    MAX_SAMPLES, MAX_VOXELS, SAMPLES_PER_BOX_VOXEL, SAMPLES_PER_TABLE_CELL, SAMPLES_PER_VOXEL, TABLE_CELLS_PER_VOXEL,
+    VoxelMap, VoxelPlan,
+};
 
 use crate::{CoreError, Device, JointAngles, JointRange, ManipulabilityIndex, Parameters, Point, UserFrame, Vector};
 

@@ -21,14 +21,22 @@
 //!
 //! **More motors: the best sampled.** A chain with more motors reaches each point along a family of
 //! configurations: each voxel keeps the best μ of the samples that fell into it, and is reached when one did
-//! (occupancy, which leans outward by up to a voxel layer at the boundary).
+//! (occupancy, which leans outward by up to a voxel layer at the boundary). Joints at the tip that move nothing
+//! ([`SerialChain::idle_tail`]) are not sampled.
+//!
+//! **A solid of revolution.** When the first joint turns the whole chain a full turn about its axis
+//! ([`SerialChain::revolution_axis`]), μ and reach do not depend on its angle: the other motors are sampled into
+//! a table over the half plane (distance from the axis, height along it) in cells of a quarter voxel, each keeping
+//! the best μ of its samples, and each voxel reads the cell holding its centre's circle (reach decided at the
+//! centre, as for three motors, with the table's occupancy leaning outward by up to a cell).
 //!
 //! **Density.** For a three-motor chain a voxel of side `h` at configuration `q` receives on average
 //! `N·h³ / (V·|det J(q)|)` of `N` samples spread over a motor box of volume `V`. Hadamard's inequality bounds
 //! `|det J|` by the product of the largest column norms `c₁c₂c₃`, so `N = k·V·c₁c₂c₃ / h³` gives every reached
-//! voxel at least `k` samples on average ([`SAMPLES_PER_VOXEL`]; the flood fill covers those that get none); the
-//! column norms come from a pilot run. With more motors the count is [`SAMPLES_PER_BOX_VOXEL`] per voxel of the
-//! map's box, a rule of thumb rather than a bound.
+//! voxel at least `k` samples on average ([`SAMPLES_PER_VOXEL`], a quarter: a sample only starts Newton's method
+//! and the flood fill covers the voxels that get none); the column norms come from a pilot run. With more motors
+//! the count is [`SAMPLES_PER_BOX_VOXEL`] per voxel of the map's box, or [`SAMPLES_PER_TABLE_CELL`] per cell of a
+//! solid of revolution's table, rules of thumb rather than bounds.
 //!
 //! **Determinism.** Samples are binned in parallel blocks with atomic minima (the nearest sample) or maxima (the
 //! best μ), ties broken by the Halton index, and each flood-fill round reads only the previous round's voxels,
