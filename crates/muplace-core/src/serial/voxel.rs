@@ -63,8 +63,8 @@ pub const SAMPLES_PER_VOXEL: f64 = 0.25;
 /// Samples per voxel of the map's box for chains with more than three motors.
 pub const SAMPLES_PER_BOX_VOXEL: f64 = 8.0;
 
-/// Cells of the (r, z) table per voxel edge, for a chain whose map is a solid of revolution
-/// ([`SerialChain::revolution_axis`]).
+/// Cells of the (r, z) table per voxel edge, for a chain of more than three motors whose first joint turns it a
+/// full turn about an axis, so that its map is a solid of revolution (docs/devices.md#the-serial-family).
 pub const TABLE_CELLS_PER_VOXEL: f64 = 4.0;
 
 /// Samples per cell of the (r, z) table's rectangle, for a chain whose map is a solid of revolution.

@@ -405,15 +405,17 @@ fn the_ur5s_reachable_volume_matches_monte_carlo_over_its_joint_box() {
         .sum();
     let device = serial(&text).unwrap_or_else(|e| unreachable!("{e}"));
     let map = device.workspace_volume();
-    // Six motors: reach is occupancy, which adds up to half a voxel layer over the surface (a voxel grazed by
-    // the workspace counts), minus what the oracle's own 4 mm cells add (half a cell over the surface).
-    let lean = (voxel - cell) / 2.0 * surface;
+    // The first joint turns a full turn: the map is a solid of revolution, its reach decided at the voxel centres
+    // through an (r, z) table whose occupancy leans outward by up to one table cell (a quarter voxel) over the
+    // surface. The Monte Carlo cells lean outward too (half a 4 mm cell over the surface, about 0.6 % here), so
+    // the map may come out below the oracle by that much, but not by a voxel layer.
+    let lean = voxel / 4.0 * surface;
     eprintln!(
-        "UR5 at {voxel} mm: map {map:.4e} mm³, Monte Carlo {volume:.4e} mm³ ({:+.4}), occupancy's lean at most {:+.4}",
+        "UR5 at {voxel} mm: map {map:.4e} mm³, Monte Carlo {volume:.4e} mm³ ({:+.4}), the table's lean at most {:+.4}",
         map / volume - 1.0,
         lean / volume
     );
-    assert!(map > 0.97 * volume, "the map misses part of the workspace: {map} vs {volume}");
+    assert!(map > 0.98 * volume, "the map misses part of the workspace: {map} vs {volume}");
     assert!(map < volume + lean + 0.01 * volume, "{map} vs {volume} + {lean}");
 }
 
