@@ -637,9 +637,14 @@ impl VoxelMap {
         // The first motor turns the map about the axis: the others are drawn with it at the middle of its turn.
         let free: Vec<usize> = (1..moving).collect();
         let table = best_sampled(chain, self.samples, &free, revolution.cells(), |p| revolution.cell(p));
-        let cells: Vec<Option<usize>> =
-            (0..self.voxel_count()).into_par_iter().map(|v| revolution.cell(&self.centre(v))).collect();
-        self.mu = table.map(|t| cells.par_iter().map(|c| c.map_or(f32::NAN, |c| t[c])).collect());
+        let mut mu: [Vec<f32>; 3] = std::array::from_fn(|_| vec![f32::NAN; self.voxel_count()]);
+        let [m0, m1, m2] = &mut mu;
+        m0.par_iter_mut().zip(m1.par_iter_mut()).zip(m2.par_iter_mut()).enumerate().for_each(|(v, ((a, b), c))| {
+            if let Some(cell) = revolution.cell(&self.centre(v)) {
+                (*a, *b, *c) = (table[0][cell], table[1][cell], table[2][cell]);
+            }
+        });
+        self.mu = mu;
     }
 
     fn voxel_count(&self) -> usize {
