@@ -446,6 +446,7 @@ impl Grid {
     /// The same voxel as [`VoxelMap::cell`], found without a branch but the (never failing) bounds check: the
     /// three range tests are combined into one mask, the voxel's index is formed in floating point (whole numbers
     /// below 2⁵³, so exactly) and converted once, and a point outside reads voxel 0 and is masked to NaN.
+    #[expect(clippy::inline_always, reason = "inlined into the level's compiled lookup loop")]
     #[inline(always)]
     fn value(&self, values: &[f32], p: [f64; 3]) -> f32 {
         let (index, inside) = self.index(p);
@@ -454,6 +455,8 @@ impl Grid {
     }
 
     /// The index of the voxel containing `p` and whether `p` is inside the box (if not, the index is 0).
+    #[expect(clippy::inline_always, reason = "inlined into the level's compiled lookup loop")]
+    #[expect(clippy::needless_bitwise_bool, reason = "one mask of the six range tests, no branch")]
     #[inline(always)]
     fn index(&self, p: [f64; 3]) -> (usize, bool) {
         let mut inside = true;
@@ -484,6 +487,7 @@ struct SumLoop<'a> {
 impl pulp::WithSimd for SumLoop<'_> {
     type Output = (f64, u64);
 
+    #[expect(clippy::inline_always, reason = "the level's `with_simd` is where the loop is compiled for it")]
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> (f64, u64) {
         let Self { grid, values, origin: o, xs, ys, zs, mut sum } = self;
@@ -516,6 +520,7 @@ struct StoreLoop<'a> {
 impl pulp::WithSimd for StoreLoop<'_> {
     type Output = ();
 
+    #[expect(clippy::inline_always, reason = "the level's `with_simd` is where the loop is compiled for it")]
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
         let Self { grid, values, origin: o, xs, ys, zs, mu, reachable } = self;
