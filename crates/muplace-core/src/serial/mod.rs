@@ -16,7 +16,10 @@ use serde::{Deserialize, Serialize};
 pub use cache::{CacheMiss, MAP_FORMAT_VERSION, map_cache_dir, set_map_cache_dir};
 pub use chain::{ChainJoint, CoupledLimit, JointKind, MAX_SERIAL_JOINTS, SerialChain};
 pub use source::DhConvention;
-pub use voxel::{MAX_SAMPLES, MAX_VOXELS, SAMPLES_PER_BOX_VOXEL, SAMPLES_PER_VOXEL, VoxelMap, VoxelPlan};
+pub use voxel::{
+    MAX_SAMPLES, MAX_VOXELS, SAMPLES_PER_BOX_VOXEL, SAMPLES_PER_TABLE_CELL, SAMPLES_PER_VOXEL, TABLE_CELLS_PER_VOXEL,
+    VoxelMap, VoxelPlan,
+};
 
 use crate::{CoreError, Device, JointAngles, JointRange, ManipulabilityIndex, Parameters, Point, UserFrame, Vector};
 
@@ -436,12 +439,7 @@ impl Device for SerialDevice {
         let n = crate::batch::checked_batch_len(xs, ys, zs, mu, reachable);
         let map = self.map();
         let values = map.values(index);
-        let o = frame.origin_mm();
-        for i in 0..n {
-            let at = map.value_in(values, &Point::new(xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]));
-            mu[i] = f64::from(at);
-            reachable[i] = !at.is_nan();
-        }
+        map.store_values(values, frame.origin_mm(), &xs[..n], &ys[..n], &zs[..n], &mut mu[..n], &mut reachable[..n]);
     }
 
     fn sum_reachable_user(
@@ -456,16 +454,7 @@ impl Device for SerialDevice {
         let n = crate::batch::checked_point_len(xs, ys, zs);
         let map = self.map();
         let values = map.values(index);
-        let o = frame.origin_mm();
-        let mut count = 0;
-        for i in 0..n {
-            let mu = map.value_in(values, &Point::new(xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]));
-            if !mu.is_nan() {
-                *sum += f64::from(mu);
-                count += 1;
-            }
-        }
-        count
+        map.sum_reached(values, frame.origin_mm(), &xs[..n], &ys[..n], &zs[..n], sum)
     }
 
     fn workspace_bounds(&self) -> (Point, Point) {
