@@ -277,6 +277,46 @@ impl SampledWorkspace {
         (0..self.len()).map(|i| [self.xs[i], self.ys[i], self.zs[i]]).collect()
     }
 
+    /// The half-width of the samples' span along each EW axis, mm: half of `max − min` of their coordinates.
+    #[must_use]
+    pub fn half_spans_mm(&self) -> [f64; 3] {
+        let half = |v: &[f64]| {
+            let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(*x), hi.max(*x)));
+            if lo <= hi { 0.5 * (hi - lo) } else { 0.0 }
+        };
+        [half(&self.xs), half(&self.ys), half(&self.zs)]
+    }
+
+    /// The same samples with their coordinates relative to the CG multiplied by `factors` along the EW's axes
+    /// (the cell size, the centroid and the names unchanged; no companion): a coarse sampling whose outermost
+    /// samples stand where a finer sampling's do, for a search that judges coarse candidates by the fine EW's
+    /// reach.
+    ///
+    /// ```
+    /// use muplace_geometry::{EffectiveWorkspace, Mode, Part, SampledWorkspace, Shape};
+    /// let cube = Part::new("ew", Shape::cuboid([100.0; 3])?, [0.0; 3], nalgebra::UnitQuaternion::identity(), Mode::Add);
+    /// let coarse = SampledWorkspace::sample(&EffectiveWorkspace::new(vec![cube])?, 10.0)?;
+    /// assert_eq!(coarse.half_spans_mm(), [45.0; 3]);
+    /// let stretched = coarse.stretched([49.0 / 45.0; 3]);
+    /// assert!(stretched.half_spans_mm().iter().all(|h| (h - 49.0).abs() < 1e-9));
+    /// assert_eq!(stretched.len(), coarse.len());
+    /// # Ok::<(), muplace_geometry::GeometryError>(())
+    /// ```
+    #[must_use]
+    pub fn stretched(&self, factors: [f64; 3]) -> Self {
+        let scale = |v: &[f64], f: f64| v.iter().map(|x| x * f).collect();
+        Self {
+            resolution: self.resolution,
+            xs: scale(&self.xs, factors[0]),
+            ys: scale(&self.ys, factors[1]),
+            zs: scale(&self.zs, factors[2]),
+            membership: self.membership.clone(),
+            names: self.names.clone(),
+            centroid: self.centroid,
+            coarse: None,
+        }
+    }
+
     /// Whether sample `i` belongs to the internal name `name`.
     #[inline]
     pub(crate) fn in_name(&self, i: usize, name: usize) -> bool {

@@ -19,7 +19,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use muplace_core::ManipulabilityField;
+use muplace_core::{Axis, ManipulabilityField, Symmetry};
 use muplace_geometry::{EvaluationOptions, Placement, SampledWorkspace, Score, score};
 use nalgebra::{Isometry3, Translation3};
 
@@ -132,6 +132,13 @@ pub struct MountsResult {
     pub history: Vec<MountsRecord>,
 }
 
+/// The weight of the yaw tie-break: the objective loses this times the squared yaw (radians) at which each
+/// yaw-symmetric device sees its EW's centroid. μ does not change with a device's yaw about its own axis
+/// ([`Symmetry::Yaw`]), so without it the objective is flat along that turn (up to the yaw limits and the
+/// bodies' clearance) and the local stages' spread never shrinks there; 1e-9 is far below any μ_v difference the
+/// samplings resolve.
+const YAW_TIE: f64 = 1e-9;
+
 struct Judge<'a> {
     problem: &'a MountsProblem<'a>,
     decoders: Vec<Decoder>,
@@ -184,7 +191,18 @@ impl Staged for Judge<'_> {
         let extra = self.problem.constraint.map_or(0.0, |c| c(mounts).max(0.0));
         let violation = reach + extra;
         let value = self.problem.combine.combine(&values, &self.weights);
-        Judged { objective: penalised(value, violation), reach: -violation, violation }
+        let tie: f64 = self
+            .problem
+            .devices
+            .iter()
+            .zip(mounts)
+            .filter(|(d, _)| d.field.device().symmetry() == Symmetry::Yaw { axis: Axis::Y })
+            .map(|(d, mount)| {
+                let at = Placement::of_mount(mount, &d.fine.centroid()).position;
+                at.x.atan2(at.z).powi(2)
+            })
+            .sum();
+        Judged { objective: penalised(value, violation) - YAW_TIE * tie, reach: -violation, violation }
     }
 }
 
@@ -210,6 +228,7 @@ pub fn optimise_mounts(
         medium_step: Vec::new(),
         fine_step: Vec::new(),
         budget: problem.budget,
+        restart_patience: None,
         refine_budget: problem.refine_budget,
         polish_budget: problem.polish_budget,
         seed: problem.seed,
@@ -242,7 +261,7 @@ pub fn optimise_mounts(
         settings.upper.extend(decoder.encode(upper));
         settings.widths.extend(decoder.encode(widths));
         settings.medium_step.extend(decoder.encode([medium, medium, medium, 0.1, 0.1, 0.1]));
-        settings.fine_step.extend(decoder.encode([h, h, h, 0.02, 0.02, 0.02]));
+        settings.fine_step.extend(decoder.encode([0.5 * h, 0.5 * h, 0.5 * h, 0.01, 0.01, 0.01]));
         decoders.push(decoder);
     }
     if settings.start.is_empty() {

@@ -70,6 +70,13 @@ pub struct PlacementProblem<'a> {
     pub start: Placement,
     /// Which degrees of freedom are free, in [`Dof::ALL`] order.
     pub free: [bool; 6],
+    /// Where the device's yaw axis (its Y axis, through its origin) crosses the user frame's x-z plane (`[x, z]`,
+    /// mm), when the search may use the yaw symmetry of a device whose μ and reachability do not depend on the yaw
+    /// ([`muplace_core::Symmetry::Yaw`] about Y, within its yaw range): with every degree of freedom free, each
+    /// placement has a twin turned about that axis with the CG in the plane through it along z, so the search
+    /// fixes the CG's `x` there and searches five coordinates. `None` searches all six; the bounds must leave
+    /// every twin inside (the device's RW bounding box does).
+    pub yaw_axis: Option<[f64; 2]>,
     /// CG bounds per axis, user frame, mm.
     pub bounds: [[f64; 2]; 3],
     /// Largest tilt of the EW's up axis from the device's ([`muplace_core::Device::up_axis`]), degrees.
@@ -184,10 +191,27 @@ fn tilt(placement: &Placement, up: &Vector3<f64>) -> f64 {
     (placement.rotation * up).dot(up).clamp(-1.0, 1.0).acos()
 }
 
+/// Large-population restarts in a row without a gain before the one-device global search ends.
+const RESTART_PATIENCE: usize = 2;
+
 /// The objective's drop for any violation of the constraints.
 pub(crate) const PENALTY_STEP: f64 = 0.05;
 /// The objective's drop per unit of violation.
 pub(crate) const PENALTY_SLOPE: f64 = 2.0;
+
+/// The extra drop per unit of violation at the spec's resolution (one-device search): one unreachable sample
+/// of 125 000 costs 0.008, more than μ_v gains over a millimetre.
+const FINE_PENALTY_SLOPE: f64 = 1000.0;
+
+/// The factors by which `samples` is stretched so that its outermost samples stand where `fine`'s do
+/// ([`SampledWorkspace::stretched`]): a coarse sampling's cell centres lie half a coarse cell inside the EW's
+/// boundary, a fine one's half a fine cell, so an unstretched coarse candidate may reach every one of its samples
+/// and still miss the fine EW's outermost ones. The factors are the ratios of the samplings' spans along the EW's
+/// axes (between 1 and 1.5).
+fn reaching_as(samples: &SampledWorkspace, fine: &SampledWorkspace) -> SampledWorkspace {
+    let (outer, inner) = (fine.half_spans_mm(), samples.half_spans_mm());
+    samples.stretched(std::array::from_fn(|k| if inner[k] > 0.0 { (outer[k] / inner[k]).clamp(1.0, 1.5) } else { 1.0 }))
+}
 
 /// `value` with the near-hard penalty of `violation`.
 pub(crate) fn penalised(value: f64, violation: f64) -> f64 {
@@ -200,6 +224,9 @@ struct Judge<'a> {
     decoder: Decoder,
     /// The device's up axis (what `max_tilt_deg` is measured from).
     up: Vector3<f64>,
+    /// The coarse and medium samplings stretched to the fine one's extent ([`crate::staged::reaching_as`]).
+    coarse: SampledWorkspace,
+    medium: SampledWorkspace,
 }
 
 impl Judge<'_> {
@@ -222,13 +249,17 @@ impl Staged for Judge<'_> {
 
     fn judge(&self, level: Level, placement: &Placement) -> Judged {
         let samples = match level {
-            Level::Coarse => self.problem.coarse,
-            Level::Medium => self.problem.medium,
+            Level::Coarse => &self.coarse,
+            Level::Medium => &self.medium,
             Level::Fine => self.problem.fine,
         };
         let s = score(samples, self.problem.field, placement, &self.problem.options);
         let violation = self.violation(&s, placement);
-        Judged { objective: penalised(s.mu_v, violation), reach: s.reachable_fraction, violation }
+        // At the spec's resolution a miss costs more than any μ_v a step nearby gains: the polish, which may start
+        // a little outside the fine EW's reach (a coarser sampling's cell centres lie further inside the EW),
+        // walks back to feasibility first.
+        let steep = if level == Level::Fine { FINE_PENALTY_SLOPE * violation } else { 0.0 };
+        Judged { objective: penalised(s.mu_v, violation) - steep, reach: s.reachable_fraction, violation }
     }
 }
 
@@ -245,11 +276,26 @@ pub fn optimise_placement(
 ) -> Result<PlacementResult, OptimError> {
     let started = Instant::now();
     let pi = std::f64::consts::PI;
-    let decoder = Decoder {
-        free: problem.free,
-        start: [problem.start.position.x, problem.start.position.y, problem.start.position.z, 0.0, 0.0, 0.0],
-        start_rotation: problem.start.rotation,
-    };
+    let mut free = problem.free;
+    let mut start_position = problem.start.position;
+    let mut start_rotation = problem.start.rotation;
+    if let Some([axis_x, axis_z]) = problem.yaw_axis.filter(|[x, z]| {
+        problem.free.iter().all(|f| *f)
+            && problem.field.device().symmetry() == muplace_core::Symmetry::Yaw { axis: muplace_core::Axis::Y }
+            && z.is_finite()
+            && (problem.bounds[0][0]..=problem.bounds[0][1]).contains(x)
+    }) {
+        // The start's twin with its CG in the plane x = axis_x, in front of the axis (z beyond it).
+        let (dx, dz) = (start_position.x - axis_x, start_position.z - axis_z);
+        let yaw = dx.atan2(dz);
+        let turn = UnitQuaternion::from_scaled_axis(Vector3::y() * -yaw);
+        let r = dx.hypot(dz);
+        start_position = nalgebra::Point3::new(axis_x, start_position.y, axis_z + r);
+        start_rotation = turn * start_rotation;
+        free[0] = false;
+    }
+    let decoder =
+        Decoder { free, start: [start_position.x, start_position.y, start_position.z, 0.0, 0.0, 0.0], start_rotation };
     let lower = [problem.bounds[0][0], problem.bounds[1][0], problem.bounds[2][0], -pi, -pi, -pi];
     let mut upper = [problem.bounds[0][1], problem.bounds[1][1], problem.bounds[2][1], pi, pi, pi];
     let mut start = decoder.start;
@@ -269,8 +315,9 @@ pub fn optimise_placement(
         upper: decoder.encode(upper),
         widths: decoder.encode(widths),
         medium_step: decoder.encode([medium[0], medium[1], medium[2], 0.1, 0.1, 0.1]),
-        fine_step: decoder.encode([h, h, h, 0.02, 0.02, 0.02]),
+        fine_step: decoder.encode([0.5 * h, 0.5 * h, 0.5 * h, 0.01, 0.01, 0.01]),
         budget: problem.budget,
+        restart_patience: Some(RESTART_PATIENCE),
         refine_budget: problem.refine_budget,
         polish_budget: problem.polish_budget,
         seed: problem.seed,
@@ -278,7 +325,13 @@ pub fn optimise_placement(
         deadline: problem.time_limit.and_then(|t| started.checked_add(t)),
         cancel: problem.cancel.clone(),
     };
-    let judge = Judge { problem, decoder, up: problem.field.device().up_axis().normalize() };
+    let judge = Judge {
+        problem,
+        decoder,
+        up: problem.field.device().up_axis().normalize(),
+        coarse: reaching_as(problem.coarse, problem.fine),
+        medium: reaching_as(problem.medium, problem.fine),
+    };
     let outcome = run_stages(&judge, &settings, &mut observer)?;
     Ok(PlacementResult {
         placement: outcome.best,

@@ -62,11 +62,15 @@ pub(crate) struct StageSettings {
     pub medium_step: Vec<f64>,
     /// Per-coordinate steps of the fine polish.
     pub fine_step: Vec<f64>,
-    /// Evaluations of the global search.
+    /// The most evaluations of the global search.
     pub budget: usize,
-    /// Evaluations of the refinement, shared by its candidates.
+    /// End the global search once this many large-population restarts in a row have each gained less than
+    /// about the coarse sampling's error ([`CmaesSettings::restart_patience`]); `None` restarts until the budget
+    /// (or the restart limit) ends it.
+    pub restart_patience: Option<usize>,
+    /// The most evaluations of the refinement, shared by its candidates.
     pub refine_budget: usize,
-    /// Evaluations of the polish.
+    /// The most evaluations of the polish.
     pub polish_budget: usize,
     /// Seed.
     pub seed: u64,
@@ -112,7 +116,23 @@ impl<C: Clone> Nearest<C> {
 }
 
 /// How many of the global runs' bests are refined at the medium resolution.
-const CANDIDATES: usize = 4;
+const CANDIDATES: usize = 2;
+/// `TolX` of the global runs, relative to their initial spread (0.3 of the box): about a third of a coarse cell
+/// on the device's RW box (and a few degrees of turn), where the coarse sampling stops telling candidates apart.
+const GLOBAL_TOL_X: f64 = 0.03;
+/// `TolFun` of the global runs.
+const GLOBAL_TOL_FUN: f64 = 1e-6;
+/// The gain a large-population restart must bring to count: about the coarse sampling's error of μ_v (μ_v at
+/// about 1 000 samples against the spec's resolution differs by 1e-3 to 1e-2 on the examples).
+const RESTART_MIN_GAIN: f64 = 1e-3;
+/// `TolFun` of the local runs.
+const LOCAL_TOL_FUN: f64 = 1e-9;
+/// The medium refinement ends when its spread is below this fraction of its initial step (two coarse cells):
+/// a fifth of a coarse cell.
+const MEDIUM_TOL_STEPS: f64 = 0.1;
+/// The polish ends when its spread is below this fraction of its initial step (half a fine cell): a quarter of a
+/// cell of the spec's resolution, below which μ_v changes less than its sampling error.
+const POLISH_TOL_STEPS: f64 = 0.5;
 
 struct Search<'a, 'o, P: Staged> {
     problem: &'a P,
@@ -130,8 +150,9 @@ impl<P: Staged> Search<'_, '_, P> {
             || self.settings.deadline.is_some_and(|d| Instant::now() >= d)
     }
 
-    /// A local CMA-ES from `start` at `level` with per-coordinate steps `step`; returns the best point, its value
-    /// and whether the run converged.
+    /// A local CMA-ES from `start` at `level` with per-coordinate steps `step`, ended when its spread is below
+    /// `tol_x` steps in every coordinate (`TolX`); returns the best point, its value and whether the run ended
+    /// on its own criteria.
     fn refine(
         &mut self,
         level: Level,
@@ -139,6 +160,7 @@ impl<P: Staged> Search<'_, '_, P> {
         step: &[f64],
         budget: usize,
         seed: u64,
+        tol_x: f64,
     ) -> Result<(Vec<f64>, f64, bool), OptimError> {
         let problem = self.problem;
         let start_value = problem.judge(level, &problem.decode(start)).objective;
@@ -158,7 +180,8 @@ impl<P: Staged> Search<'_, '_, P> {
             deadline: self.settings.deadline,
             cancel: self.settings.cancel.clone(),
             seed,
-            tol_fun: 1e-9,
+            tol_fun: LOCAL_TOL_FUN,
+            tol_x,
             ..CmaesSettings::default()
         };
         let offset = self.evaluations;
@@ -222,7 +245,10 @@ pub(crate) fn run_stages<P: Staged>(
         deadline: settings.deadline,
         cancel: settings.cancel.clone(),
         seed: settings.seed,
-        tol_fun: 1e-6,
+        tol_fun: GLOBAL_TOL_FUN,
+        tol_x: GLOBAL_TOL_X,
+        restart_patience: settings.restart_patience,
+        restart_min_gain: RESTART_MIN_GAIN,
         ..CmaesSettings::default()
     };
     let mut run_bests: Vec<(f64, Vec<f64>)> = Vec::new();
@@ -282,20 +308,22 @@ pub(crate) fn run_stages<P: Staged>(
     for (k, (_, x)) in run_bests.iter().enumerate() {
         let per_candidate = settings.refine_budget / run_bests.len();
         let seed = settings.seed.wrapping_add(1 + k as u64);
-        let (x, value, _) = search.refine(Level::Medium, x, &settings.medium_step, per_candidate, seed)?;
+        let (x, value, _) =
+            search.refine(Level::Medium, x, &settings.medium_step, per_candidate, seed, MEDIUM_TOL_STEPS)?;
         if best.as_ref().is_none_or(|(b, _)| value > *b) {
             best = Some((value, x));
         }
     }
     let (_, best_x) = best.unwrap_or((global_result.best_value, global_result.best_x.clone()));
 
-    // Stage 3: polish at the fine resolution.
+    // Stage 3: polish at the fine resolution, until its spread is a quarter of a cell.
     let (best_x, _, polish_converged) = search.refine(
         Level::Fine,
         &best_x,
         &settings.fine_step,
         settings.polish_budget,
         settings.seed.wrapping_add(100),
+        POLISH_TOL_STEPS,
     )?;
     let mut best = problem.decode(&best_x);
     let mut judged = problem.judge(Level::Fine, &best);

@@ -17,13 +17,14 @@ use crate::{EvaluationReport, MountReport, OptimisationReport, OptimiserReport, 
 /// Samples the coarse exploration sampling aims at when the spec does not set `coarse_resolution`.
 pub const COARSE_SAMPLES: f64 = 1000.0;
 /// Samples of the medium sampling on which the global search's candidates are refined.
-pub const MEDIUM_SAMPLES: f64 = 16000.0;
-/// Default evaluations of the global search.
+pub const MEDIUM_SAMPLES: f64 = 8000.0;
+/// Default evaluations of the global search, at most (the one-device search ends its restarts once they stop
+/// gaining; the several-device one spends them).
 pub const DEFAULT_BUDGET: usize = 12_000;
-/// Default evaluations of the medium-resolution refinement.
+/// Default evaluations of the medium-resolution refinement, at most (each candidate ends on its spread).
 pub const DEFAULT_REFINE_BUDGET: usize = 1200;
-/// Default evaluations of the local polish at the spec's resolution.
-pub const DEFAULT_POLISH_BUDGET: usize = 300;
+/// Default evaluations of the local polish at the spec's resolution, at most (it ends on its spread).
+pub const DEFAULT_POLISH_BUDGET: usize = 450;
 
 /// Overrides of a spec's `[evaluate]` and `[placement]` for one run (command-line flags, Python keywords).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -313,6 +314,10 @@ impl Spec {
             options,
             start,
             free: self.optimise.free,
+            yaw_axis: self.optimise.bounds.iter().all(Option::is_none).then(|| {
+                let axis = self.frame.to_user(&nalgebra::Point3::origin());
+                [axis.x, axis.z]
+            }),
             bounds,
             max_tilt_deg: self.optimise.max_tilt_deg,
             min_reachable: self.optimise.min_reachable,

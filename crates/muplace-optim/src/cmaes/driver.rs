@@ -148,8 +148,10 @@ where
             max_iter: self.default_max_iter(lambda0),
         };
         let mut budgets = Budgets::default();
+        let mut stale_restarts = 0;
         loop {
             let before = self.evaluations;
+            let best_before = self.best_value;
             let stop = self.run(&plan)?;
             let used = self.evaluations - before;
             match plan.regime {
@@ -162,6 +164,23 @@ where
             }
             if !stop.is_local() {
                 return Ok(stop.into());
+            }
+            if let Some(patience) = self.settings.restart_patience
+                && plan.regime != Regime::Initial
+            {
+                // A gain from −∞ (no finite value before) counts as a gain; NaN never does.
+                let gained = self.best_value - best_before >= self.settings.restart_min_gain
+                    || (best_before.is_infinite() && self.best_value > best_before);
+                // Only the large-population restarts count against the patience (BIPOP's small runs are local
+                // searches near the best that rarely gain); a gain in either resets it.
+                if gained {
+                    stale_restarts = 0;
+                } else if plan.regime == Regime::Large {
+                    stale_restarts += 1;
+                }
+                if stale_restarts >= patience {
+                    return Ok(Termination::Converged);
+                }
             }
             let Some(next) = self.next_plan(&mut budgets) else {
                 return Ok(stop.into());

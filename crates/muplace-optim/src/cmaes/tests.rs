@@ -267,6 +267,37 @@ fn ipop_doubles_the_population() -> Result<(), OptimError> {
 }
 
 #[test]
+fn restart_patience_ends_the_restarts_that_gain_nothing() -> Result<(), OptimError> {
+    // The sphere has one optimum: the first run finds it, so no restart can gain 1e-6 on it, and the search ends
+    // after `patience` restarts instead of the nine IPOP would otherwise make.
+    let base =
+        CmaesSettings { restarts: RestartStrategy::Ipop, max_restarts: 9, ..CmaesSettings::new(vec![1.0; 3], 1.0) };
+    let patient = CmaesSettings { restart_patience: Some(2), restart_min_gain: 1e-6, ..base.clone() };
+    let r = maximise(&patient, minimise_to_max(sphere))?;
+    assert_eq!(r.runs.len(), 3, "{:?}", r.runs);
+    assert_eq!(r.termination, Termination::Converged);
+    assert!(r.converged && -r.best_value < 1e-10);
+    // Without patience IPOP restarts until its budget ends (the next doubled population would not fit).
+    let all = maximise(&base, minimise_to_max(sphere))?;
+    assert!(all.runs.len() > 5, "{:?}", all.runs);
+    // A gain resets the count: the first restart (IPOP's λ = 14) finds values 1 higher, then two restarts gain
+    // nothing, and the search ends after four runs.
+    let r = maximise(&patient, |points: &[Vec<f64>]| {
+        let bonus = if points.len() == 14 { 1.0 } else { 0.0 };
+        points.iter().map(|p| bonus - sphere(p)).collect()
+    })?;
+    let pops: Vec<usize> = r.runs.iter().map(|run| run.population).collect();
+    assert_eq!(pops, vec![7, 14, 28, 56]);
+    assert_eq!(r.termination, Termination::Converged);
+    assert_eq!(
+        error_of(&CmaesSettings { restart_patience: Some(0), ..base })
+            .map(|e| e.to_string().contains("restart_patience")),
+        Some(true)
+    );
+    Ok(())
+}
+
+#[test]
 fn bipop_interleaves_regimes() -> Result<(), OptimError> {
     let settings = CmaesSettings {
         max_restarts: 4,

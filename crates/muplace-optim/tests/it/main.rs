@@ -56,6 +56,7 @@ fn problem<'a>(
         options: EvaluationOptions::default(),
         start: Placement::new([0.0, 0.0, 0.0], UnitQuaternion::identity()),
         free,
+        yaw_axis: None,
         bounds: [[-100.0, 100.0], [-100.0, 100.0], [-100.0, 100.0]],
         max_tilt_deg: None,
         min_reachable: 1.0,
