@@ -632,37 +632,48 @@ def render(r: dict, quick: bool, de_maxiter: int, threads: int) -> str:
 
 PROFILE_NOTES = """## Issue #17: where the optimiser and the service stand
 
-Measured on 2026-12-15 while about eight engineers built on the same two cores (load average 15–20; this run's own is under Machine):
-wall times of a whole process were 2–10× its CPU time, so the CPU time (`/usr/bin/time -v`, user + sys) is the
-figure to compare with the goals; every ratio against scipy's DE was measured under the same load.
+Measured on 2026-12-15 while other engineers built on the same two cores (this run's own load is under Machine):
+wall times of a whole process were up to several times its CPU time, so the CPU time (`/usr/bin/time -v`, user +
+sys) is the figure to compare with the goals; every ratio against scipy's DE was measured under the same load.
 
-- **`muplace optimise`, whole process** (`/usr/bin/time -v target/release/muplace optimise examples/shoulder.toml`,
-  and the 100 mm cube, two runs each): 0.44–0.50 s of CPU on the shoulder and 0.74–0.81 s on the cube, μ_v
-  0.8375 and 0.7075 (within 0.001 of 0.8376 and 0.7081), 13 487 / 13 478 evaluations, `converged: false`. The
-  goals (0.10 s and 0.15 s, `converged: true`) are **not met**: about 4.5× and 5× too slow in CPU time. Peak RSS of
-  the process itself: 15 MiB (shoulder) and 17 MiB (cube).
-- **Where the time goes** (a cost model, not a `perf` profile: no profile was taken this session; the μ_v kernel
-  costs in proportion to the samples it scores, and CMA-ES's own work is a few per cent): the stages' budgets are
-  spent in full, hence `converged: false`. In sample evaluations: the shoulder's coarse stage 12 000 × ~1 000 =
-  12 M, the medium one 1 200 × ~16 000 = 19 M, the polish up to 300 × 29 310 = 9 M; the cube's 12 M, 19 M and up
-  to 300 × 125 000 = 37 M. The medium stage and the polish, not the global search, are most of the time.
-- **What was tried** (branch `perf-old`, commit bab0904, ported onto the split `cmaes` module and measured with
-  seeds 0–4 in one process): each stage stopped once its gain over a window of generations falls below a
-  fraction of its sampling error (a `NoImprovement` run criterion and a restart patience). It spends about half
-  the CPU time and converges, and the shoulder stays at 0.8368–0.8373 (spread 0.0004); but the cube ends at
-  0.7048–0.7071 (spread 0.0023, above the 0.002 the optimiser-quality test allows, and up to 0.0033 below the best
-  known). Stopping only the global stage early and letting the medium and fine stages run their budgets gives the
-  shoulder 0.8375 on every seed but leaves the cube at 0.7043–0.7075 with two seeds infeasible; widening the
-  window to 20–30 generations does not close the gap either. The reason: the cube's optimum lies on the edge of
-  the reachability constraint, where each generation gains far less than the sampling error while the gains
-  add up to 0.001–0.003; and two of five seeds start their refinement in a lower basin when the restarts stop
-  early. Not merged: the default run stays main's (equal μ_v, no regression), and the goal stays open.
-- **What stands in the way**, and the next steps: a stopping rule in the parameter space rather than in the value
-  (stop a local stage when its step size falls below a fraction of a cell, CMA-ES's `TolX` scaled to the
-  sampling), a cheaper medium stage (fewer samples, or the fine polish started from the two best candidates
-  directly), the yaw symmetry of the PHANToM family (one degree of freedom fewer in the global stage), and a
-  faster μ_v kernel (the `kernel` work: μ_v of the cube at 2 mm is the polish's and the sensitivity report's
-  cost).
+- **`muplace optimise`, whole process, converging stages** (`/usr/bin/time -v target/release/muplace optimise
+  examples/shoulder.toml --json --seed S`, and the 100 mm cube, seeds 0–4, one run each, on a machine shared with
+  other builds): every stage now ends on its own rule in cells of its sampling (docs/optimiser.md#method): the
+  global runs on their spread (`TolX`, a third of a coarse cell) and the restarts once two large-population
+  restarts in a row gain less than 1e-3; the medium refinement (two candidates, 8 000 samples) and the polish
+  (half-cell steps) on their spread, a fifth of a coarse cell and a quarter of a fine one. Two changes made these
+  rules fire at all: the PHANToM family's yaw symmetry (turning a placement about the device's Y axis changes
+  nothing, so the objective was flat along that turn and no spread could shrink: the one-device search now fixes
+  the CG in the plane in front of the axis and searches five coordinates), and coarse and medium samplings
+  stretched to the fine EW's span, so that a coarse candidate that reaches its samples also reaches the fine
+  EW's outermost ones (their cell centres lie half a coarse cell inside the boundary); the polish's penalty at the
+  spec's resolution is 1 000 × the violation on top of the near-hard one, so it walks back to feasibility first.
+  Result: `converged: true` on all ten default runs (main: false on all); CPU time (user + sys) 0.19–0.29 s on the
+  shoulder (main 0.36–0.40 s) and 0.27–0.61 s on the cube (main 0.60–0.78 s); μ_v 0.8374–0.8375 on the shoulder
+  and 0.7074–0.7076 on the cube (main 0.8373–0.8375 and 0.7072–0.7076), within 0.001 of the best known 0.8376 and
+  0.7081 on every seed; 11 800–13 000 and 7 300–13 400 evaluations. The goals of 0.10 s and 0.15 s are **not met**:
+  about 2–3× and 2–4× away in CPU time.
+- **Where the time goes** (a cost model: the μ_v kernel costs about 9–12 ns per sample and CMA-ES's own work is
+  a few per cent): the global search still makes 6 000–12 000 coarse evaluations (about 1 000 samples each,
+  0.05–0.11 s), because stopping its restarts earlier (after one stale restart, or counting BIPOP's small runs)
+  left seed 2 of the cube in a lower basin (μ_v 0.694–0.701) and seed 0 of the shoulder at 0.824; the medium
+  stage makes 400–1 100 evaluations of ~8 000 samples (0.04–0.1 s); the polish 100–450 of 125 000 samples on the
+  cube (0.12–0.5 s: the cube's cost) and of 29 310 on the shoulder; the process's fixed part (device, samplings,
+  report, sensitivity) about 0.03 s on the shoulder and 0.05 s on the cube. A polish of 50 evaluations on the cube
+  would need the medium optimum to be feasible and converged at the fine resolution already; a faster μ_v
+  kernel (the cube at 2 mm in 0.2 ms instead of ~1.1 ms) would bring the cube near the goal at the same
+  evaluations.
+- **The several-device search** (`examples/shoulder-bimanual.toml`, seeds 0–2): `converged: true` (main:
+  false), combined μ_v 0.6957 / 0.6991 / 0.6956 (main 0.6944 / 0.6881 / 0.6952), about 0.85–0.98 s of CPU
+  (main 0.85–0.99 s). A device's own yaw is flat there too (μ does not change, only its body moves), so the
+  objective loses 1e-9 × the squared yaw at which each PHANToM-family device sees its parts' centroid, a
+  tie-break that lets the local stages' spread shrink; its restarts spend the whole global budget (24 000
+  evaluations), because stopping them early lost up to 0.03 of μ_v on this many-basined problem; the samplings are
+  not stretched there (it lost 0.003 on the pipe-sector part, whose inner wall a stretch about the centroid moves
+  the wrong way).
+- **Earlier attempt** (branch `optim`, not merged): stopping each stage on its gain over a window of generations
+  (`NoImprovement`) lost up to 0.003 of μ_v on the cube, whose optimum lies on the edge of the reachability
+  constraint where each generation gains far less than the sampling error while the gains add up.
 - **The service**: custom devices are now built once per distinct parameter set in a process-wide cache of 32
   devices (`crates/muplace-spec/src/device_cache.rs`), shared by every path that parses a spec (service requests
   and jobs, sweeps, Python). `scripts/load-test.py --spawn "target/release/muplace serve --addr 127.0.0.1:{port}"

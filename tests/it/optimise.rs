@@ -40,6 +40,30 @@ fn five_seeds_agree_within_0_002_for_the_cube_and_the_shoulder() {
 }
 
 #[test]
+fn the_default_run_converges_and_its_yaw_twins_score_the_same() {
+    // The Omni's μ and reachability do not depend on the yaw about its Y axis: the one-device search fixes the
+    // CG in the plane x = 0 in front of the device, and the placement turned about that axis by any yaw that
+    // keeps the EW in θ1's range scores the same (the oracle: a rigid turn of every sample about the yaw axis).
+    let spec = example("shoulder.toml");
+    let o = optimised(&spec, 0);
+    assert!(o.report.optimiser.converged && o.report.feasible);
+    assert!(o.placement.position.x.abs() < 1e-9, "CG x = {}", o.placement.position.x);
+    for deg in [-10.0f64, 7.0] {
+        let turn = UnitQuaternion::from_scaled_axis(Vector3::y() * deg.to_radians());
+        let twin = Placement::new((turn * o.placement.position.coords).into(), turn * o.placement.rotation);
+        let overrides = EvaluateOverrides { placement: Some(twin), ..EvaluateOverrides::default() };
+        let again = spec.evaluate(&overrides).unwrap_or_else(|e| unreachable!("{e}"));
+        assert!(
+            (again.mu_v - o.report.best.mu_v).abs() < 1e-9,
+            "turned by {deg}°: {} vs {}",
+            again.mu_v,
+            o.report.best.mu_v
+        );
+        assert_eq!(again.reachable_fraction, o.report.best.reachable_fraction);
+    }
+}
+
+#[test]
 fn same_seed_same_result_whatever_the_thread_count() {
     let spec = example("shoulder.toml");
     let run = |threads: usize| {

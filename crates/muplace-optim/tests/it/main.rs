@@ -118,3 +118,18 @@ fn the_observer_can_stop_the_search() {
     assert!(!result.converged);
     assert!(result.evaluations < 200, "{}", result.evaluations);
 }
+
+#[test]
+fn a_run_that_ends_on_its_spread_says_converged_before_its_ceilings() {
+    // The bump has one optimum: every stage ends on its spread long before the budgets (ceilings) are spent.
+    let field = bump();
+    let shape = || Shape::sphere(20.0).unwrap_or_else(|e| unreachable!("{e}"));
+    let (fine, coarse) = (sampled(shape(), 2.0), sampled(shape(), 5.0));
+    let mut p = problem(&fine, &coarse, &field, [true, true, true, false, false, false]);
+    p.polish_budget = 10_000;
+    let result = optimise_placement(&p, |_| ControlFlow::Continue(())).unwrap_or_else(|e| unreachable!("{e}"));
+    assert!(result.converged, "{} evaluations", result.evaluations);
+    let polish = result.history.iter().filter(|r| r.polish).count();
+    assert!(polish > 0 && result.evaluations < p.budget + p.refine_budget + 1000, "{}", result.evaluations);
+    assert!((result.placement.position - field.centre).norm() < 0.5);
+}
