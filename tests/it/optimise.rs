@@ -59,7 +59,7 @@ fn the_default_run_converges_and_its_yaw_twins_score_the_same() {
             again.mu_v,
             o.report.best.mu_v
         );
-        assert_eq!(again.reachable_fraction, o.report.best.reachable_fraction);
+        assert_eq!(again.reachable_fraction.to_bits(), o.report.best.reachable_fraction.to_bits());
     }
 }
 
