@@ -648,11 +648,12 @@ sys) is the figure to compare with the goals; every ratio against scipy's DE was
   stretched to the fine EW's span, so that a coarse candidate that reaches its samples also reaches the fine
   EW's outermost ones (their cell centres lie half a coarse cell inside the boundary); the polish's penalty at the
   spec's resolution is 1 000 × the violation on top of the near-hard one, so it walks back to feasibility first.
-  Result: `converged: true` on all ten default runs (main: false on all); CPU time (user + sys) 0.19–0.29 s on the
-  shoulder (main 0.36–0.40 s) and 0.27–0.61 s on the cube (main 0.60–0.78 s); μ_v 0.8374–0.8375 on the shoulder
-  and 0.7074–0.7076 on the cube (main 0.8373–0.8375 and 0.7072–0.7076), within 0.001 of the best known 0.8376 and
-  0.7081 on every seed; 11 800–13 000 and 7 300–13 400 evaluations. The goals of 0.10 s and 0.15 s are **not met**:
-  about 2–3× and 2–4× away in CPU time.
+  Result: `converged: true` on all ten default runs (main: false on all); CPU time (user + sys, two rounds at load
+  averages 2–7) 0.19–0.31 s on the shoulder (main 0.36–0.44 s) and 0.27–0.62 s on the cube (main 0.60–0.78 s),
+  about 0.6× main's in the same round; μ_v 0.8374–0.8375 on the shoulder and 0.7074–0.7076 on the cube (main
+  0.8373–0.8375 and 0.7072–0.7076), within 0.001 of the best known 0.8376 and 0.7081 on every seed; 11 827–12 967
+  and 7 315–13 355 evaluations (main 13 460–13 487). The goals of 0.10 s and 0.15 s are **not met**: about 2–3×
+  and 2–4× away in CPU time.
 - **Where the time goes** (a cost model: the μ_v kernel costs about 9–12 ns per sample and CMA-ES's own work is
   a few per cent): the global search still makes 6 000–12 000 coarse evaluations (about 1 000 samples each,
   0.05–0.11 s), because stopping its restarts earlier (after one stale restart, or counting BIPOP's small runs)
