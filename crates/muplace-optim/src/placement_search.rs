@@ -8,10 +8,17 @@
 //! which covers every rotation. A locked degree of freedom is left out of the search vector and keeps its start
 //! value (0 for a rotation component: no extra turn about that axis).
 //!
+//! ## Symmetry
+//! For a device whose μ and reachability do not depend on the yaw about its Y axis (the PHANToM family), with
+//! every degree of freedom free and [`PlacementProblem::yaw_axis`] given, the CG's `x` is fixed in the plane
+//! through the yaw axis (the start turned onto it first): the objective is flat along a turn about that axis, so
+//! a local stage's spread would never shrink along it. Five coordinates are searched.
+//!
 //! ## Objective
 //! `μ_v − [v > 0]·(STEP + SLOPE·v)` with the violation `v = max(0, min_reachable − reachable_fraction) +
 //! max(0, tilt − max_tilt)/π`: a placement that misses the constraint by even one sample ranks below every
-//! feasible one within `STEP` of its μ_v (a near-hard constraint), and the slope pulls far-off candidates back. Feasibility is judged at the spec's resolution at the end; when no feasible placement is found, the
+//! feasible one within `STEP` of its μ_v (a near-hard constraint), and the slope pulls far-off candidates back. At the spec's resolution a
+//! violation costs a further 1 000 times its size, so that the polish restores feasibility first. Feasibility is judged at the spec's resolution at the end; when no feasible placement is found, the
 //! placement with the highest reachable fraction seen is returned with `feasible = false`.
 //!
 //! ## Determinism

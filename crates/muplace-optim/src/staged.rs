@@ -6,6 +6,12 @@
 //! sampling level; everything else (budgets, deadline, cancellation, the observer, the history, determinism)
 //! lives here once, for the one-device search ([`crate::optimise_placement`]) and the several-device one
 //! ([`crate::optimise_mounts`]) alike.
+//!
+//! Every stage ends on its own rule in cells of its sampling; the budgets are ceilings: the global runs on their
+//! spread (`TolX`) and the restarts after [`StageSettings::restart_patience`] large restarts in a row that gain
+//! less than about the coarse sampling's error, the medium refinement on a spread of a fifth of a coarse cell,
+//! the polish on a quarter of a fine cell. `converged` says that the global search ended by its rules or its
+//! ceiling and the polish on its spread.
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
