@@ -82,8 +82,6 @@ struct Run {
     broken: bool,
     max_iter: usize,
     best_hist: Vec<f64>,
-    /// The run's best value so far, after each generation.
-    best_so_far: Vec<f64>,
     median_hist: Vec<f64>,
     flat_hist: Vec<bool>,
 }
@@ -94,8 +92,6 @@ struct Tolerances {
     /// `tol_x · σ₀` (internal units).
     tol_x: f64,
     stagnation: Option<usize>,
-    min_improvement: f64,
-    improvement_window: usize,
 }
 
 impl Run {
@@ -120,7 +116,6 @@ impl Run {
             broken: false,
             max_iter: plan.max_iter,
             best_hist: Vec::new(),
-            best_so_far: Vec::new(),
             median_hist: Vec::new(),
             flat_hist: Vec::new(),
         }
@@ -190,8 +185,6 @@ impl Run {
         }
 
         self.best_hist.push(values[order[0]]);
-        let so_far = self.best_so_far.last().map_or(values[order[0]], |b| b.max(values[order[0]]));
-        self.best_so_far.push(so_far);
         self.median_hist.push(values[order[order.len() / 2]]);
         self.flat_hist.push(flat);
         self.t += 1;
@@ -268,14 +261,6 @@ impl Run {
         if (0..n).any(|i| self.mean[i] + 0.2 * self.sigma * self.c[(i, i)].sqrt() == self.mean[i]) {
             return Some(RunStop::NoEffectCoord);
         }
-        let w = tol.improvement_window;
-        if tol.min_improvement > 0.0 && self.t > w {
-            // A gain from −∞ (NaN) is no small gain.
-            let gain = self.best_so_far[self.t - 1] - self.best_so_far[self.t - 1 - w];
-            if gain < tol.min_improvement {
-                return Some(RunStop::NoImprovement);
-            }
-        }
         if self.t > n && 3 * self.flat_hist[self.t - n..].iter().filter(|f| **f).count() > n {
             return Some(RunStop::EqualFunValues);
         }
@@ -341,8 +326,6 @@ where
             tol_fun: settings.tol_fun,
             tol_x: settings.tol_x * self.problem.sigma0,
             stagnation: settings.stagnation,
-            min_improvement: settings.min_improvement,
-            improvement_window: settings.improvement_window,
         };
         let restart = self.runs.len();
         let mut run = Run::new(&self.problem, plan);

@@ -86,12 +86,6 @@ pub struct CmaesSettings {
     /// nor the best of the latest 20 generations improved on the first 20 of the window). `None`
     /// disables the test. Default `Some(120)` (Hansen).
     pub stagnation: Option<usize>,
-    /// `NoImprovement` (≥ 0): a run has converged when its best value grew by less than this over the last
-    /// [`improvement_window`](Self::improvement_window) generations: gains the caller cannot resolve (below
-    /// the sampling error of the objective, say) are not worth more generations. 0 disables it. Default 0.
-    pub min_improvement: f64,
-    /// The window of [`min_improvement`](Self::min_improvement), in generations (≥ 1). Default 10.
-    pub improvement_window: usize,
     /// Restart patience: end the search (as converged) once this many restarts in a row have each
     /// raised the best value by less than [`restart_min_gain`](Self::restart_min_gain), rather than
     /// spend the rest of the budget on more. The first run counts for nothing. `None` (the default)
@@ -121,8 +115,6 @@ impl Default for CmaesSettings {
             tol_fun: 1e-12,
             tol_x: 1e-11,
             stagnation: Some(120),
-            min_improvement: 0.0,
-            improvement_window: 10,
             restart_patience: None,
             restart_min_gain: 0.0,
             seed: 0,
@@ -248,8 +240,6 @@ pub enum RunStop {
     EqualFunValues,
     /// No improvement of the median and the best value over the stagnation window.
     Stagnation,
-    /// The best value grew by less than [`CmaesSettings::min_improvement`] over the improvement window.
-    NoImprovement,
     /// The run's generation limit (`100 + 150 (n+3)² / √λ`, or the small-regime budget).
     MaxIterations,
     /// The condition number of the covariance matrix exceeded 1e14.
@@ -344,11 +334,7 @@ impl fmt::Display for Termination {
 impl From<RunStop> for Termination {
     fn from(stop: RunStop) -> Self {
         match stop {
-            RunStop::TolFun
-            | RunStop::TolX
-            | RunStop::NoEffectAxis
-            | RunStop::NoEffectCoord
-            | RunStop::NoImprovement => Self::Converged,
+            RunStop::TolFun | RunStop::TolX | RunStop::NoEffectAxis | RunStop::NoEffectCoord => Self::Converged,
             RunStop::EqualFunValues | RunStop::Stagnation | RunStop::MaxIterations => Self::Stagnated,
             RunStop::ConditionNumber | RunStop::TolUpSigma | RunStop::NumericalBreakdown => Self::NumericalLimit,
             RunStop::TargetReached => Self::TargetReached,
@@ -445,18 +431,10 @@ impl Problem {
         if !(s.sigma.is_finite() && s.sigma > 0.0) {
             return Err(invalid("sigma", s.sigma, "a finite number > 0"));
         }
-        for (field, value) in [
-            ("tol_fun", s.tol_fun),
-            ("tol_x", s.tol_x),
-            ("restart_min_gain", s.restart_min_gain),
-            ("min_improvement", s.min_improvement),
-        ] {
+        for (field, value) in [("tol_fun", s.tol_fun), ("tol_x", s.tol_x), ("restart_min_gain", s.restart_min_gain)] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(invalid(field, value, "a finite number >= 0"));
             }
-        }
-        if s.improvement_window == 0 {
-            return Err(invalid("improvement_window", 0.0, "at least 1"));
         }
         if s.restart_patience == Some(0) {
             return Err(invalid("restart_patience", 0.0, "at least 1 (or None)"));
