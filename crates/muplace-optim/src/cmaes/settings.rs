@@ -86,6 +86,13 @@ pub struct CmaesSettings {
     /// nor the best of the latest 20 generations improved on the first 20 of the window). `None`
     /// disables the test. Default `Some(120)` (Hansen).
     pub stagnation: Option<usize>,
+    /// Restart patience: end the search (as converged) once this many restarts in a row have each
+    /// raised the best value by less than [`restart_min_gain`](Self::restart_min_gain), rather than
+    /// spend the rest of the budget on more. The first run counts for nothing. `None` (the default)
+    /// restarts until the strategy, `max_restarts` or the budget ends it.
+    pub restart_patience: Option<usize>,
+    /// The gain a restart must bring to reset the restart patience (≥ 0). Default 0.
+    pub restart_min_gain: f64,
     /// The seed of the random number generator. Default 0.
     pub seed: u64,
 }
@@ -108,6 +115,8 @@ impl Default for CmaesSettings {
             tol_fun: 1e-12,
             tol_x: 1e-11,
             stagnation: Some(120),
+            restart_patience: None,
+            restart_min_gain: 0.0,
             seed: 0,
         }
     }
@@ -266,7 +275,8 @@ impl RunStop {
 #[non_exhaustive]
 pub enum Termination {
     /// The final run converged (`TolFun`, `TolX`, or the step size reached the floating-point
-    /// resolution of the mean) and no restart was left.
+    /// resolution of the mean) and no restart was left, or the restarts stopped gaining (see
+    /// [`CmaesSettings::restart_patience`]).
     Converged,
     /// The best value reached [`CmaesSettings::target`].
     TargetReached,
@@ -421,10 +431,13 @@ impl Problem {
         if !(s.sigma.is_finite() && s.sigma > 0.0) {
             return Err(invalid("sigma", s.sigma, "a finite number > 0"));
         }
-        for (field, value) in [("tol_fun", s.tol_fun), ("tol_x", s.tol_x)] {
+        for (field, value) in [("tol_fun", s.tol_fun), ("tol_x", s.tol_x), ("restart_min_gain", s.restart_min_gain)] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(invalid(field, value, "a finite number >= 0"));
             }
+        }
+        if s.restart_patience == Some(0) {
+            return Err(invalid("restart_patience", 0.0, "at least 1 (or None)"));
         }
         if let Some(t) = s.target.filter(|t| t.is_nan()) {
             return Err(invalid("target", t, "a number (not NaN)"));
