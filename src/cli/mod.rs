@@ -119,7 +119,7 @@ enum Command {
         #[arg(long, value_name = "NAME")]
         device: Option<String>,
         /// Manipulability index.
-        #[arg(long, value_parser = index_names(), default_value = "inverse-condition")]
+        #[arg(long, value_parser = index_names(), default_value_t = ManipulabilityIndex::default())]
         index: ManipulabilityIndex,
         /// Sample spacing of the summary, mm.
         #[arg(long, value_name = "MM", default_value_t = 1.0, value_parser = checked(Setting::Spacing, options::spacing_mm))]

@@ -29,7 +29,7 @@ pub fn device_table(d: &ListedDevice) -> String {
     let _ = writeln!(s, "  frame axes      {}", desc.frame.axes);
     let _ = writeln!(s, "  RW volume       {:.0} mm³ ({:.3} L)", desc.rw_volume_mm3, desc.rw_volume_mm3 * 1e-6);
     let _ = writeln!(s, "  RW bounding box {} … {} mm", d3(desc.rw_bounds_mm.min), d3(desc.rw_bounds_mm.max));
-    let _ = writeln!(s, "  highest μ       {:.4} (inverse-condition) at {} mm", d.mu_max, d3(d.mu_max_at_mm));
+    let _ = writeln!(s, "  highest μ       {:.4} ({}) at {} mm", d.mu_max, ListedDevice::INDEX, d3(d.mu_max_at_mm));
     for source in &desc.sources {
         let _ = writeln!(s, "  source          {}: {}", source.what, source.location);
     }

@@ -49,3 +49,8 @@ pub fn report_keys(schema: &str) -> Vec<String> {
     let properties = document["components"]["schemas"][schema]["properties"].as_object();
     properties.unwrap_or_else(|| unreachable!("the OpenAPI document has no schema {schema}")).keys().cloned().collect()
 }
+
+/// The catalogue's names, in order.
+pub fn catalogue_names() -> Vec<String> {
+    muplace::core::catalogue().iter().map(|d| muplace::core::Device::name(d.as_ref()).to_owned()).collect()
+}

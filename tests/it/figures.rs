@@ -16,7 +16,7 @@ use muplace_viz::foxglove::Decode;
 use muplace_viz::foxglove::messages::{FrameTransform, PointCloud};
 use muplace_viz::{ColorScale, EW_OUTLINE_COLOR, POINT_STRIDE, RW_BOUNDARY_COLOR, UNREACHABLE_EW_COLOR};
 
-use crate::common::{muplace, s};
+use crate::common::{catalogue_names, muplace, s};
 
 fn run_ok(args: &[&str]) -> serde_json::Value {
     let (code, out, err) = muplace(args);
@@ -294,12 +294,6 @@ fn map_and_evaluate_mcap() {
 }
 
 // --- every catalogue device ----------------------------------------------------------------------------------
-
-/// The catalogue's names, as `muplace devices --json` lists them.
-fn catalogue_names() -> Vec<String> {
-    let v = run_ok(&["devices", "--json"]);
-    v["devices"].as_array().unwrap().iter().map(|d| d["name"].as_str().unwrap().to_owned()).collect()
-}
 
 /// Pixels of the linkage colour beyond what the legend's sample line holds.
 const LINK_PIXELS: usize = 400;

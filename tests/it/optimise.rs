@@ -11,7 +11,7 @@ use muplace_testkit::linalg::{apply, matmul, transpose};
 use muplace_testkit::rotation::{angle_between_deg, rotation};
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::common::{example, root};
+use crate::common::{catalogue_names, example, root};
 
 const CUBE: &str = "[[part]]\nshape = \"box\"\nsize = [100.0, 100.0, 100.0]\n";
 
@@ -277,11 +277,6 @@ fn ctrl_c_in_the_cli_prints_the_best_so_far() {
     });
     assert_eq!(v["optimiser"]["converged"], false);
     assert!(v["mu_v"].as_f64().is_some_and(|m| m > 0.5), "{v}");
-}
-
-/// The catalogue's names, in order.
-fn catalogue_names() -> Vec<String> {
-    muplace::core::catalogue().iter().map(|d| muplace::core::Device::name(d.as_ref()).to_owned()).collect()
 }
 
 /// Every device asked for is either a row or listed as not run, once.

@@ -281,9 +281,7 @@ impl Spec {
         budget: Option<u64>,
         resolution: Option<f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let budget = budget.map(|b| argument(options::budget(i128::from(b)))).transpose()?;
-        let evaluate = self.overrides(None, None, resolution, None, None)?;
-        let overrides = OptimiseOverrides { evaluate, seed, budget, cancel: None };
+        let (overrides, _, _) = self.optimise_overrides(seed, budget, resolution, None, None, None)?;
         let spec = &self.inner;
         let comparison = py.detach(|| spec.compare(devices.as_deref(), &overrides)).map_err(|e| spec_error(py, &e))?;
         crate::results::to_python(py, &comparison)

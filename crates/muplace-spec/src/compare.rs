@@ -95,6 +95,18 @@ impl Spec {
         spec.optimise.bounds = [None; 3];
         spec
     }
+    /// The evaluations a comparison of `devices` (catalogue names; all when `None`) plans in all: each device's
+    /// [`Spec::planned_evaluations`], the length of a progress bar. The searches may stop before.
+    ///
+    /// # Errors
+    /// As [`Spec::global_budget`].
+    pub fn planned_comparison_evaluations(
+        &self,
+        devices: Option<&[String]>,
+        overrides: &OptimiseOverrides,
+    ) -> Result<usize, SpecError> {
+        Ok(devices.map_or_else(|| catalogue().len(), <[String]>::len) * self.planned_evaluations(overrides)?)
+    }
 
     /// Optimise the spec's EW on each of `devices` (catalogue names; every catalogue device when `None`), in
     /// parallel, and rank them by μ_v.

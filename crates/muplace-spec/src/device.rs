@@ -142,7 +142,7 @@ impl Reader<'_> {
         &self,
         entry: Option<Spanned<DeValue<'_>>>,
     ) -> Result<(Arc<dyn Device>, UserFrame), SpecError> {
-        let default = || catalogue_device(DEFAULT_DEVICE).map_err(|e| SpecError::Run { message: e.to_string() });
+        let default = || catalogue_device(DEFAULT_DEVICE).map_err(|source| SpecError::Device { source });
         let Some(entry) = entry else { return Ok((default()?, UserFrame::default())) };
         let span = entry.span();
         let DeValue::Table(table) = entry.into_inner() else {

@@ -17,10 +17,13 @@ pub struct ListedDevice {
 }
 
 impl ListedDevice {
+    /// The index of [`ListedDevice::mu_max`].
+    pub const INDEX: ManipulabilityIndex = ManipulabilityIndex::InverseCondition;
+
     /// The listing of one device (its real workspace analysed at 1 mm).
     #[must_use]
     pub fn new(device: &dyn Device) -> Self {
-        let rw = RealWorkspace::analyse(device, &UserFrame::default(), ManipulabilityIndex::InverseCondition, 1.0);
+        let rw = RealWorkspace::analyse(device, &UserFrame::default(), Self::INDEX, 1.0);
         Self { description: device.description(), mu_max: rw.mu_max, mu_max_at_mm: rw.mu_max_at_mm }
     }
 }

@@ -286,6 +286,7 @@ impl Reader<'_> {
                 None => Err(self.invalid(raw.span(), key.clone(), format!("shape = \"{}\" needs `{k}`", shape.name()))),
             }
         };
+        let span_of = |v: &Option<S<f64>>| v.as_ref().map_or(raw.span(), S::span);
         let geometry = |r: Result<Shape, GeometryError>, s: std::ops::Range<usize>, k: &str| {
             r.map_err(|e| self.invalid(s, format!("{key}.{k}"), e.to_string()))
         };
@@ -303,13 +304,22 @@ impl Reader<'_> {
                 }
                 geometry(Shape::cuboid(size), s, "size")?
             }
-            RawShape::Sphere => Shape::sphere(num(&p.radius, "radius")?).map_err(|e| self.spec_error(e.to_string()))?,
-            RawShape::Cylinder => Shape::cylinder(num(&p.radius, "radius")?, num(&p.height, "height")?)
-                .map_err(|e| self.spec_error(e.to_string()))?,
-            RawShape::Cone => Shape::cone(num(&p.radius, "radius")?, num(&p.height, "height")?)
-                .map_err(|e| self.spec_error(e.to_string()))?,
-            RawShape::Capsule => Shape::capsule(num(&p.radius, "radius")?, num(&p.height, "height")?)
-                .map_err(|e| self.spec_error(e.to_string()))?,
+            RawShape::Sphere => geometry(Shape::sphere(num(&p.radius, "radius")?), span_of(&p.radius), "radius")?,
+            RawShape::Cylinder => geometry(
+                Shape::cylinder(num(&p.radius, "radius")?, num(&p.height, "height")?),
+                span_of(&p.radius),
+                "radius",
+            )?,
+            RawShape::Cone => geometry(
+                Shape::cone(num(&p.radius, "radius")?, num(&p.height, "height")?),
+                span_of(&p.radius),
+                "radius",
+            )?,
+            RawShape::Capsule => geometry(
+                Shape::capsule(num(&p.radius, "radius")?, num(&p.height, "height")?),
+                span_of(&p.radius),
+                "radius",
+            )?,
             RawShape::PipeSector => {
                 let inner = p.inner_radius.as_ref().map_or(0.0, |v| *v.get_ref());
                 let inner_span = p.inner_radius.as_ref().map_or(raw.span(), S::span);

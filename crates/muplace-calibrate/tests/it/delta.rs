@@ -8,6 +8,7 @@ use muplace_calibrate::{
 use muplace_testkit::delta::{FALCON, Geometry, libnifalcon_ik_with};
 use nalgebra::{Rotation3, Vector3};
 
+use crate::common::{keys, ok, rank_keys};
 use crate::synthetic::Noise;
 
 /// The true parameters of a synthetic delta, interface units (mm, degrees).
@@ -113,14 +114,6 @@ fn fit(
     calibrate(&falcon(), &recording, options)
 }
 
-fn keys(list: &[&str]) -> CalibrationOptions {
-    CalibrationOptions { fit: Some(list.iter().map(|s| (*s).to_owned()).collect()), ..Default::default() }
-}
-
-fn ok(result: Result<Calibration, CalibrationError>) -> Calibration {
-    result.unwrap_or_else(|e| panic!("fit failed: {e}"))
-}
-
 #[test]
 fn noise_free_default_fit_is_exact() {
     let truth = DeltaTruth::unit();
@@ -194,25 +187,6 @@ fn standard_errors_match_the_spread_over_repeats() {
         let reported = errors.iter().map(|e| e[j]).sum::<f64>() / repeats as f64;
         let ratio = reported / spread;
         assert!((ratio - 1.0).abs() < 0.2, "parameter {j}: reported SE {reported:.3e}, spread {spread:.3e}");
-    }
-}
-
-fn rank_keys(result: Result<Calibration, CalibrationError>) -> (String, Vec<Vec<String>>) {
-    match result {
-        Err(e @ CalibrationError::RankDeficient { .. }) => {
-            let message = e.to_string();
-            let CalibrationError::RankDeficient { keys, .. } = e else { unreachable!() };
-            let keys = keys
-                .into_iter()
-                .map(|mut group| {
-                    group.sort();
-                    group
-                })
-                .collect();
-            (message, keys)
-        }
-        Err(e) => panic!("expected a rank deficiency, got: {e}"),
-        Ok(c) => panic!("expected a rank deficiency, got a fit: {}", c.report.table()),
     }
 }
 

@@ -8,6 +8,7 @@
     reason = "test helpers fail the test with a message (panic!) where a fixture cannot be built, and stay terse"
 )]
 
+mod common;
 mod delta;
 mod input;
 mod phantom;

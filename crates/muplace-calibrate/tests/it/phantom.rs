@@ -4,6 +4,7 @@ use muplace_calibrate::{
     Calibration, CalibrationError, CalibrationOptions, Recording, SolverOptions, Start, calibrate,
 };
 
+use crate::common::{keys, ok, rank_keys};
 use crate::synthetic::{Noise, Truth, joints, record};
 
 fn fit(
@@ -16,14 +17,6 @@ fn fit(
     let (q, p) = record(truth, &joints(n, seed), sigma, seed);
     let recording = Recording::from_rows("synthetic", q, p, 0.0)?;
     calibrate(&Start::builtin("phantom", None)?, &recording, options)
-}
-
-fn keys(list: &[&str]) -> CalibrationOptions {
-    CalibrationOptions { fit: Some(list.iter().map(|s| (*s).to_owned()).collect()), ..Default::default() }
-}
-
-fn ok(result: Result<Calibration, CalibrationError>) -> Calibration {
-    result.unwrap_or_else(|e| panic!("fit failed: {e}"))
 }
 
 #[test]
@@ -96,18 +89,6 @@ fn standard_errors_match_the_spread_over_repeats() {
         let reported = errors.iter().map(|e| e[j]).sum::<f64>() / repeats as f64;
         let ratio = reported / spread;
         assert!((ratio - 1.0).abs() < 0.2, "parameter {j}: reported SE {reported:.3e}, spread {spread:.3e}");
-    }
-}
-
-fn rank_keys(result: Result<Calibration, CalibrationError>) -> (String, Vec<Vec<String>>) {
-    match result {
-        Err(e @ CalibrationError::RankDeficient { .. }) => {
-            let message = e.to_string();
-            let CalibrationError::RankDeficient { keys, .. } = e else { unreachable!() };
-            (message, keys)
-        }
-        Err(e) => panic!("expected a rank deficiency, got: {e}"),
-        Ok(c) => panic!("expected a rank deficiency, got a fit: {}", c.report.table()),
     }
 }
 

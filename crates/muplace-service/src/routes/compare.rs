@@ -49,9 +49,8 @@ pub(crate) async fn submit(
     let cap = state.config.max_samples;
     let evaluate = o.evaluate;
     let spec = state.gate.run(move || request.spec(&evaluate, cap)).await?;
-    let count = devices.as_ref().map_or_else(|| muplace_core::catalogue().len(), Vec::len);
     let overrides = o.optimise(Arc::new(AtomicBool::new(false)));
-    let budget = count * spec.planned_evaluations(&overrides)?;
+    let budget = spec.planned_comparison_evaluations(devices.as_deref(), &overrides)?;
     let job = state.jobs.submit(Arc::new(spec), overrides, budget, JobKind::Compare(devices))?;
     let mut response = pretty(StatusCode::ACCEPTED, &job.snapshot());
     if let Ok(v) = HeaderValue::from_str(&format!("/v1/jobs/{}", job.id)) {

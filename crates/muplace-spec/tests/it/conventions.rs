@@ -5,16 +5,13 @@
 
 use muplace_core::Device;
 use muplace_geometry::Point;
-use muplace_spec::Spec;
 use muplace_testkit::linalg::max_abs_diff;
 use muplace_testkit::rotation::{from_quaternion_wxyz, rotation};
 use muplace_testkit::shape::{Part, Shape};
 use muplace_testkit::strategies::{devices, rotate_toml, shapes, triples, turns};
 use proptest::prelude::*;
 
-fn spec(text: &str) -> Spec {
-    Spec::from_toml(text, "random.toml", ".".as_ref()).unwrap_or_else(|e| unreachable!("{e}\n{text}"))
-}
+use crate::common::spec;
 
 const SMALL_BOX: &str = "[[part]]\nshape = \"box\"\nsize = [10.0, 10.0, 10.0]\n";
 

@@ -6,9 +6,7 @@ use std::ops::ControlFlow;
 
 use muplace_spec::{EvaluateOverrides, OptimiseOverrides, Spec};
 
-fn spec(text: &str) -> Spec {
-    Spec::from_toml(text, "devices.toml", ".".as_ref()).unwrap_or_else(|e| unreachable!("{e}\n{text}"))
-}
+use crate::common::spec;
 
 /// A sphere of radius 20 mm centred at (5, 30, 40) mm in the simulator frame, for one device mounted at
 /// t = (−145, −20, 40) mm and turned +90° about the simulator's y axis.

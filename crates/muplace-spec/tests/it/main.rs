@@ -2,6 +2,7 @@
 //! with a message that contains each of its `# expect:` lines — file, line, column, key and what would be right.
 #![expect(clippy::float_cmp, reason = "tests compare floats exactly where bit-identical results are the claim")]
 
+mod common;
 mod conventions;
 mod devices;
 mod serial;
