@@ -73,3 +73,13 @@ def test_report_attributes_are_read_only(a2: muplace.Spec) -> None:
     for obj, key in ((ev, "mu_v"), (ev, "device"), (ev.placement, "position_mm"), (ev.histogram, "edges")):
         with pytest.raises(AttributeError):
             setattr(obj, key, None)
+
+
+def test_every_report_attribute_has_a_docstring(a2: muplace.Spec) -> None:
+    ev = a2.evaluate(resolution=5.0)
+    optimisation_keys = [*ev.to_dict(), "feasible", "baseline", "optimiser", "sensitivity"]
+    for cls, keys in ((muplace.Evaluation, list(ev.to_dict())), (muplace.Optimisation, optimisation_keys)):
+        for key in keys:
+            doc = getattr(cls, key).__doc__
+            assert doc and doc.strip(), f"{cls.__name__}.{key} has no docstring"
+    assert "μ_v" in (muplace.Evaluation.mu_v.__doc__ or "")

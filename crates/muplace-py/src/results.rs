@@ -242,6 +242,38 @@ fn report_keys<T: Default + serde::Serialize>() -> PyResult<Vec<String>> {
     }
 }
 
+/// The docstrings of the key properties (`help(Evaluation)`), in the words of the report fields' own docs. A key
+/// that is not here still becomes a property, with a docstring that names the key: a field added to a report
+/// needs no entry to be an attribute.
+const KEY_DOCS: &[(&str, &str)] = &[
+    ("device", "The device's name (catalogue or custom)."),
+    ("index", "The manipulability index's name."),
+    ("unreachable", "The unreachable policy: `zero` or `exclude`."),
+    ("resolution_mm", "The sample cell size, mm."),
+    ("mu_v", "μ_v, the volume mean of μ over the EW."),
+    ("mu_v_error", "The estimate of μ_v's discretisation error: |μ_v(h) − μ_v(2h)|."),
+    (
+        "map_boundary_fraction",
+        "The fraction of the EW's volume whose reachability a sampled map decides near its reach boundary (0 for a \
+         device in closed form).",
+    ),
+    ("reachable_fraction", "The reachable volume over the EW's volume."),
+    ("volume_mm3", "The volume of the sampled EW, mm³."),
+    ("samples", "The number of samples."),
+    ("mu_min", "The lowest μ over the EW."),
+    ("mu_p05", "The 5th percentile of μ over the EW."),
+    ("mu_p50", "The median μ over the EW."),
+    ("feasible", "Whether the best placement meets `min_reachable` (and the tilt limit)."),
+];
+
+/// The docstring of the key property `key`.
+fn key_doc(key: &str) -> String {
+    KEY_DOCS.iter().find(|(k, _)| *k == key).map_or_else(
+        || format!("The report's `{key}`, as `to_dict()[\"{key}\"]` (docs/model.md#reports)."),
+        |(_, doc)| format!("{doc} As `to_dict()[\"{key}\"]`."),
+    )
+}
+
 /// A read-only property on class `C` for each top-level key of the report `R` that the class does not have yet
 /// (neither a getter of its own nor an inherited attribute): `read(object, key)` gives its value.
 fn add_key_properties<C: PyClass + PyTypeInfo, R: Default + serde::Serialize>(
@@ -259,7 +291,8 @@ fn add_key_properties<C: PyClass + PyTypeInfo, R: Default + serde::Serialize>(
             let object = args.get_item(0)?;
             read(object.cast::<C>()?, &name)
         })?;
-        class.setattr(key.as_str(), property.call1((getter,))?)?;
+        let none = py.None();
+        class.setattr(key.as_str(), property.call1((getter, &none, &none, key_doc(&key)))?)?;
     }
     Ok(())
 }
