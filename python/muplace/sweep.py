@@ -38,7 +38,8 @@ from muplace import _muplace
 __all__ = ["Progress", "cases", "cases_from_toml", "failed_row", "open_store", "run_case", "sweep", "table"]
 
 Case = dict[str, Any]
-"""One case: ``case``, ``case_id``, ``name``, ``run``, ``values`` (the varied keys), ``spec`` (TOML), ``base_dir``."""
+"""One case: ``case``, ``case_id``, ``name``, ``run``, ``values`` (the varied keys), ``spec`` (TOML), ``base_dir``,
+``devices`` (its ``[[device]]`` names)."""
 Row = dict[str, Any]
 """One row of the table: ``case``, ``case_id``, the varied keys, then the results and ``error``."""
 
@@ -78,7 +79,7 @@ def error_text(error: BaseException) -> str:
 def failed_row(case: Case, error: BaseException | str) -> Row:
     """The row of a case that failed: its values, every result None, and ``error``."""
     row: Row = {"case": case["case"], "case_id": case["case_id"], **case["values"]}
-    row.update(dict.fromkeys(_muplace.sweep_result_columns(case["run"])))
+    row.update(dict.fromkeys(_muplace.sweep_result_columns(case["run"], case.get("devices"))))
     row["error"] = error if isinstance(error, str) else error_text(error)
     return row
 
