@@ -21,14 +21,22 @@
 //!
 //! **More motors: the best sampled.** A chain with more motors reaches each point along a family of
 //! configurations: each voxel keeps the best μ of the samples that fell into it, and is reached when one did
-//! (occupancy, which leans outward by up to a voxel layer at the boundary).
+//! (occupancy, which leans outward by up to a voxel layer at the boundary). Joints at the tip that move nothing
+//! ([`SerialChain::idle_tail`]) are not sampled.
+//!
+//! **A solid of revolution.** When the first joint turns the whole chain a full turn about its axis
+//! ([`SerialChain::revolution_axis`]), μ and reach do not depend on its angle: the other motors are sampled into
+//! a table over the half plane (distance from the axis, height along it) in cells of a quarter voxel, each keeping
+//! the best μ of its samples, and each voxel reads the cell holding its centre's circle (reach decided at the
+//! centre, as for three motors, with the table's occupancy leaning outward by up to a cell).
 //!
 //! **Density.** For a three-motor chain a voxel of side `h` at configuration `q` receives on average
 //! `N·h³ / (V·|det J(q)|)` of `N` samples spread over a motor box of volume `V`. Hadamard's inequality bounds
 //! `|det J|` by the product of the largest column norms `c₁c₂c₃`, so `N = k·V·c₁c₂c₃ / h³` gives every reached
-//! voxel at least `k` samples on average ([`SAMPLES_PER_VOXEL`]; the flood fill covers those that get none); the
-//! column norms come from a pilot run. With more motors the count is [`SAMPLES_PER_BOX_VOXEL`] per voxel of the
-//! map's box, a rule of thumb rather than a bound.
+//! voxel at least `k` samples on average ([`SAMPLES_PER_VOXEL`], a quarter: a sample only starts Newton's method
+//! and the flood fill covers the voxels that get none); the column norms come from a pilot run. With more motors
+//! the count is [`SAMPLES_PER_BOX_VOXEL`] per voxel of the map's box, or [`SAMPLES_PER_TABLE_CELL`] per cell of a
+//! solid of revolution's table, rules of thumb rather than bounds.
 //!
 //! **Determinism.** Samples are binned in parallel blocks with atomic minima (the nearest sample) or maxima (the
 //! best μ), ties broken by the Halton index, and each flood-fill round reads only the previous round's voxels,
@@ -50,10 +58,17 @@ pub const MAX_SAMPLES: u64 = 1 << 31;
 
 /// The average count of samples per voxel at the sparsest configuration of a three-motor chain (a sample only
 /// starts Newton's method; the flood fill reaches the voxels it misses).
-pub const SAMPLES_PER_VOXEL: f64 = 1.0;
+pub const SAMPLES_PER_VOXEL: f64 = 0.25;
 
 /// Samples per voxel of the map's box for chains with more than three motors.
 pub const SAMPLES_PER_BOX_VOXEL: f64 = 8.0;
+
+/// Cells of the (r, z) table per voxel edge, for a chain of more than three motors whose first joint turns it a
+/// full turn about an axis, so that its map is a solid of revolution (docs/devices.md#the-serial-family).
+pub const TABLE_CELLS_PER_VOXEL: f64 = 4.0;
+
+/// Samples per cell of the (r, z) table's rectangle, for a chain whose map is a solid of revolution.
+pub const SAMPLES_PER_TABLE_CELL: f64 = 8.0;
 
 /// Samples of the pilot run that sizes the box and the density.
 const PILOT: u64 = 1 << 16;
@@ -102,6 +117,120 @@ pub(crate) fn sample(motor_box: &[[f64; 2]], i: u64, out: &mut [f64]) {
     for (d, (m, [lo, hi])) in out.iter_mut().zip(motor_box).enumerate() {
         *m = lo + (hi - lo) * halton(i, d);
     }
+}
+
+/// The motor coordinates (internal units) of Halton sample `i` with only the motors in `free` drawn (the `d`-th
+/// of them from the Halton coordinate `d`), written into `out`; the others keep the values `out` holds.
+#[inline]
+fn sample_free(motor_box: &[[f64; 2]], free: &[usize], i: u64, out: &mut [f64]) {
+    for (d, &k) in free.iter().enumerate() {
+        let [lo, hi] = motor_box[k];
+        out[k] = lo + (hi - lo) * halton(i, d);
+    }
+}
+
+/// The half plane of a chain whose map is a solid of revolution about its first joint's axis, cut into square
+/// cells: distance `r` from the axis by height `z` along it.
+#[derive(Debug, Clone)]
+struct Revolution {
+    /// A point on the axis and its direction, base frame.
+    centre: Point3<f64>,
+    axis: nalgebra::Vector3<f64>,
+    /// The height of the table's first row, mm.
+    z0: f64,
+    /// Cells per mm.
+    per_mm: f64,
+    /// Cells along r and along z.
+    nr: usize,
+    nz: usize,
+}
+
+impl Revolution {
+    /// The table covering the box `lo` + `dims` voxels of `voxel_mm`, for a chain of more than three motors whose
+    /// first joint turns it about an axis ([`SerialChain::revolution_axis`]); `None` otherwise.
+    fn new(chain: &SerialChain, lo: &[f64; 3], dims: &[usize; 3], voxel_mm: f64) -> Option<Self> {
+        if chain.motor_count() <= 3 {
+            return None;
+        }
+        let (centre, axis) = chain.revolution_axis()?;
+        let axis = axis.into_inner();
+        let (mut z_lo, mut z_hi, mut r_hi) = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
+        // Height is linear and distance from a line convex: both take their extremes over the box at corners.
+        for corner in 0..8_usize {
+            let p =
+                Point3::from(std::array::from_fn(|a| lo[a] + ((corner >> a) & 1) as f64 * dims[a] as f64 * voxel_mm));
+            let d = p - centre;
+            let z = d.dot(&axis);
+            z_lo = z_lo.min(z);
+            z_hi = z_hi.max(z);
+            r_hi = r_hi.max((d - axis * z).norm());
+        }
+        let cell = voxel_mm / TABLE_CELLS_PER_VOXEL;
+        let count = |extent: f64| (extent / cell).ceil().max(1.0) as usize;
+        Some(Self { centre, axis, z0: z_lo, per_mm: 1.0 / cell, nr: count(r_hi), nz: count(z_hi - z_lo) })
+    }
+
+    fn cells(&self) -> usize {
+        self.nr * self.nz
+    }
+
+    /// The cell holding the circle about the axis through `p`, or `None` outside the table.
+    #[inline]
+    fn cell(&self, p: &Point3<f64>) -> Option<usize> {
+        let d = p - self.centre;
+        let z = d.dot(&self.axis);
+        let r = (d - self.axis * z).norm();
+        let (fr, fz) = (r * self.per_mm, (z - self.z0) * self.per_mm);
+        // NaN fails the range tests too.
+        if !((0.0..self.nr as f64).contains(&fr) && (0.0..self.nz as f64).contains(&fz)) {
+            return None;
+        }
+        Some(fr as usize + self.nr * fz as usize)
+    }
+}
+
+/// Per cell (of `cells`, found by `cell`) and index the best μ of the admissible samples `1..=samples` whose
+/// tip falls into it, NaN where none does: the motors in `free` drawn from the Halton sequence, the others at the
+/// middle of their ranges.
+fn best_sampled(
+    chain: &SerialChain,
+    samples: u64,
+    free: &[usize],
+    cells: usize,
+    cell: impl Fn(&Point3<f64>) -> Option<usize> + Sync,
+) -> [Vec<f32>; 3] {
+    let n = chain.motor_count();
+    let motor_box = chain.motor_box();
+    let best: [Vec<AtomicU32>; 3] = std::array::from_fn(|_| (0..cells).map(|_| AtomicU32::new(0)).collect());
+    let blocks = samples.div_ceil(BLOCK);
+    (0..blocks).into_par_iter().for_each(|b| {
+        let mut motor = [0.0; MAX_SERIAL_JOINTS];
+        for (m, [lo, hi]) in motor.iter_mut().zip(motor_box) {
+            *m = 0.5 * (lo + hi);
+        }
+        let end = ((b + 1) * BLOCK).min(samples);
+        for i in (b * BLOCK + 1)..=end {
+            sample_free(motor_box, free, i, &mut motor[..n]);
+            if !chain.admissible(&motor[..n]) {
+                continue;
+            }
+            let (tip, gram, _) = chain.tip_and_gram(&motor[..n]);
+            let Some(v) = cell(&tip) else { continue };
+            for (k, mu) in mu_from_gram(&gram).into_iter().enumerate() {
+                // μ ≥ 0, so its bits order like it; one more, so that 0 is "not reached".
+                best[k][v].fetch_max(mu.to_bits() + 1, Ordering::Relaxed);
+            }
+        }
+    });
+    best.map(|codes| {
+        codes
+            .into_par_iter()
+            .map(|c| match c.into_inner() {
+                0 => f32::NAN,
+                code => f32::from_bits(code - 1),
+            })
+            .collect()
+    })
 }
 
 /// The singular values of a 3×n Jacobian from its Gram matrix `G = J·Jᵀ`: the square roots of G's eigenvalues,
@@ -204,6 +333,8 @@ impl VoxelPlan {
             let motor_volume: f64 = motor_box.iter().map(|[a, b]| b - a).product();
             let columns: f64 = norms[..3].iter().map(|c| c * 1.1).product();
             SAMPLES_PER_VOXEL * motor_volume * columns / voxel_mm.powi(3)
+        } else if let Some(revolution) = Revolution::new(chain, &lo, &dims, voxel_mm) {
+            SAMPLES_PER_TABLE_CELL * revolution.cells() as f64
         } else {
             SAMPLES_PER_BOX_VOXEL * voxels as f64
         };
@@ -252,6 +383,12 @@ const NEWTON_STEPS: usize = 12;
 /// at `target` (within 10⁻⁶ mm), or `None` when it does not converge or ends outside the joint ranges and the
 /// coupled limits.
 pub(crate) fn newton(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) -> Option<[f64; 3]> {
+    newton_and_mu(chain, from, target).map(|(m, _)| m)
+}
+
+/// [`newton`], with μ of the three indices at the solution (in [`ManipulabilityIndex::ALL`]'s order) from the
+/// Jacobian the last step computed there.
+fn newton_and_mu(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) -> Option<([f64; 3], [f32; 3])> {
     let mut m = from;
     let mut columns = [nalgebra::Vector3::zeros(); MAX_SERIAL_JOINTS];
     for _ in 0..NEWTON_STEPS {
@@ -261,7 +398,11 @@ pub(crate) fn newton(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) 
             return None;
         }
         if err.norm() < 1e-6 {
-            return chain.admissible(&m).then_some(m);
+            if !chain.admissible(&m) {
+                return None;
+            }
+            let gram = columns[..3].iter().fold(Matrix3::zeros(), |g, c| g + c * c.transpose());
+            return Some((m, mu_from_gram(&gram)));
         }
         let j = Matrix3::from_columns(&columns[..3]);
         let step = j.try_inverse()? * err;
@@ -272,10 +413,9 @@ pub(crate) fn newton(chain: &SerialChain, from: [f64; 3], target: &Point3<f64>) 
     None
 }
 
-/// μ of the three indices (in [`ManipulabilityIndex::ALL`]'s order) at motor coordinates `motor`.
-fn mu_of(chain: &SerialChain, motor: &[f64]) -> [f32; 3] {
-    let (_, gram, _) = chain.tip_and_gram(motor);
-    let sv = singular_values_from_gram(&gram);
+/// μ of the three indices (in [`ManipulabilityIndex::ALL`]'s order) from the Gram matrix of the Jacobian.
+fn mu_from_gram(gram: &Matrix3<f64>) -> [f32; 3] {
+    let sv = singular_values_from_gram(gram);
     ManipulabilityIndex::ALL.map(|index| {
         let mu = index.from_singular_values(sv);
         if mu.is_finite() { mu.max(0.0) as f32 } else { 0.0 }
@@ -289,6 +429,108 @@ fn slot(index: ManipulabilityIndex) -> usize {
         ManipulabilityIndex::InverseCondition => 0,
         ManipulabilityIndex::Yoshikawa => 1,
         ManipulabilityIndex::MinSingularValue => 2,
+    }
+}
+
+/// A voxel grid's constants: the box's low corner (mm), voxels per mm and the voxel counts as floats.
+#[derive(Debug, Clone, Copy)]
+struct Grid {
+    lo: [f64; 3],
+    per_mm: f64,
+    dims: [f64; 3],
+}
+
+impl Grid {
+    /// μ in the voxel containing `p` read from `values`, NaN outside the box or where not reached.
+    ///
+    /// The same voxel as [`VoxelMap::cell`], found without a branch but the (never failing) bounds check: the
+    /// three range tests are combined into one mask, the voxel's index is formed in floating point (whole numbers
+    /// below 2⁵³, so exactly) and converted once, and a point outside reads voxel 0 and is masked to NaN.
+    #[expect(clippy::inline_always, reason = "inlined into the level's compiled lookup loop")]
+    #[inline(always)]
+    fn value(&self, values: &[f32], p: [f64; 3]) -> f32 {
+        let (index, inside) = self.index(p);
+        let mu = values.get(index).copied().unwrap_or(f32::NAN);
+        if inside { mu } else { f32::NAN }
+    }
+
+    /// The index of the voxel containing `p` and whether `p` is inside the box (if not, the index is 0).
+    #[expect(clippy::inline_always, reason = "inlined into the level's compiled lookup loop")]
+    #[expect(clippy::needless_bitwise_bool, reason = "one mask of the six range tests, no branch")]
+    #[inline(always)]
+    fn index(&self, p: [f64; 3]) -> (usize, bool) {
+        let mut inside = true;
+        let mut at = [0.0; 3];
+        for a in 0..3 {
+            let f = (p[a] - self.lo[a]) * self.per_mm;
+            // NaN fails both comparisons.
+            inside &= (f >= 0.0) & (f < self.dims[a]);
+            at[a] = f.floor();
+        }
+        let index = at[0] + self.dims[0] * (at[1] + self.dims[1] * at[2]);
+        // Inside the box the index is a whole number in [0, voxels), voxels < 2³¹ (`MAX_VOXELS`).
+        (if inside { index as i32 as usize } else { 0 }, inside)
+    }
+}
+
+/// The loop of [`VoxelMap::sum_reached`] as a `pulp` operation, compiled for each instruction-set level.
+struct SumLoop<'a> {
+    grid: Grid,
+    values: &'a [f32],
+    origin: [f64; 3],
+    xs: &'a [f64],
+    ys: &'a [f64],
+    zs: &'a [f64],
+    sum: f64,
+}
+
+impl pulp::WithSimd for SumLoop<'_> {
+    type Output = (f64, u64);
+
+    #[expect(clippy::inline_always, reason = "the level's `with_simd` is where the loop is compiled for it")]
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> (f64, u64) {
+        let Self { grid, values, origin: o, xs, ys, zs, mut sum } = self;
+        let n = xs.len().min(ys.len()).min(zs.len());
+        let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
+        let mut count = 0;
+        for i in 0..n {
+            let mu = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
+            // Adding 0 where the map does not reach leaves the sum as skipping the point would: no branch.
+            let reached = !mu.is_nan();
+            sum += if reached { f64::from(mu) } else { 0.0 };
+            count += u64::from(reached);
+        }
+        (sum, count)
+    }
+}
+
+/// The loop of [`VoxelMap::store_values`] as a `pulp` operation, compiled for each instruction-set level.
+struct StoreLoop<'a> {
+    grid: Grid,
+    values: &'a [f32],
+    origin: [f64; 3],
+    xs: &'a [f64],
+    ys: &'a [f64],
+    zs: &'a [f64],
+    mu: &'a mut [f64],
+    reachable: &'a mut [bool],
+}
+
+impl pulp::WithSimd for StoreLoop<'_> {
+    type Output = ();
+
+    #[expect(clippy::inline_always, reason = "the level's `with_simd` is where the loop is compiled for it")]
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let Self { grid, values, origin: o, xs, ys, zs, mu, reachable } = self;
+        let n = xs.len().min(ys.len()).min(zs.len()).min(mu.len()).min(reachable.len());
+        let (xs, ys, zs, mu, reachable) = (&xs[..n], &ys[..n], &zs[..n], &mut mu[..n], &mut reachable[..n]);
+        for i in 0..n {
+            let at = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
+            mu[i] = f64::from(at);
+            reachable[i] = !at.is_nan();
+        }
     }
 }
 
@@ -346,8 +588,8 @@ impl VoxelMap {
         let solve = |v: usize, start: u32| -> Option<Solved> {
             let mut from = [0.0; 3];
             sample(motor_box, u64::from(start), &mut from);
-            let m = newton(chain, from, &self.centre(v))?;
-            Some(Solved { mu: mu_of(chain, &m), start })
+            let (_, mu) = newton_and_mu(chain, from, &self.centre(v))?;
+            Some(Solved { mu, start })
         };
         let mut cells: Vec<Solved> = nearest
             .par_iter()
@@ -386,41 +628,28 @@ impl VoxelMap {
         self.start = cells.par_iter().map(|c| c.start).collect();
     }
 
-    /// More motors: per voxel and index the best μ of the samples that fell into it.
+    /// More motors: per voxel and index the best μ of the samples that fell into it; for a chain whose map is a
+    /// solid of revolution, the best μ of the table cell holding the circle through the voxel's centre. The
+    /// joints at the tip that move nothing ([`SerialChain::idle_tail`]) stay at the middle of their ranges.
     fn build_best_sampled(&mut self, chain: &SerialChain) {
-        let voxels = self.voxel_count();
         let n = chain.motor_count();
-        let motor_box = chain.motor_box();
-        let best: [Vec<AtomicU32>; 3] = std::array::from_fn(|_| (0..voxels).map(|_| AtomicU32::new(0)).collect());
-        let blocks = self.samples.div_ceil(BLOCK);
-        (0..blocks).into_par_iter().for_each(|b| {
-            let mut motor = [0.0; MAX_SERIAL_JOINTS];
-            let end = ((b + 1) * BLOCK).min(self.samples);
-            for i in (b * BLOCK + 1)..=end {
-                sample(motor_box, i, &mut motor[..n]);
-                if !chain.admissible(&motor[..n]) {
-                    continue;
-                }
-                let (tip, gram, _) = chain.tip_and_gram(&motor[..n]);
-                let Some(v) = self.cell(&tip) else { continue };
-                let sv = singular_values_from_gram(&gram);
-                for (k, index) in ManipulabilityIndex::ALL.into_iter().enumerate() {
-                    let mu = index.from_singular_values(sv);
-                    let mu = if mu.is_finite() { mu.max(0.0) as f32 } else { 0.0 };
-                    // μ ≥ 0, so its bits order like it; one more, so that 0 is "not reached".
-                    best[k][v].fetch_max(mu.to_bits() + 1, Ordering::Relaxed);
-                }
+        let moving = n - chain.idle_tail();
+        let Some(revolution) = Revolution::new(chain, &self.lo, &self.dims, self.voxel_mm) else {
+            let free: Vec<usize> = (0..moving).collect();
+            self.mu = best_sampled(chain, self.samples, &free, self.voxel_count(), |p| self.cell(p));
+            return;
+        };
+        // The first motor turns the map about the axis: the others are drawn with it at the middle of its turn.
+        let free: Vec<usize> = (1..moving).collect();
+        let table = best_sampled(chain, self.samples, &free, revolution.cells(), |p| revolution.cell(p));
+        let mut mu: [Vec<f32>; 3] = std::array::from_fn(|_| vec![f32::NAN; self.voxel_count()]);
+        let [m0, m1, m2] = &mut mu;
+        m0.par_iter_mut().zip(m1.par_iter_mut()).zip(m2.par_iter_mut()).enumerate().for_each(|(v, ((a, b), c))| {
+            if let Some(cell) = revolution.cell(&self.centre(v)) {
+                (*a, *b, *c) = (table[0][cell], table[1][cell], table[2][cell]);
             }
         });
-        self.mu = best.map(|codes| {
-            codes
-                .into_par_iter()
-                .map(|c| match c.into_inner() {
-                    0 => f32::NAN,
-                    code => f32::from_bits(code - 1),
-                })
-                .collect()
-        });
+        self.mu = mu;
     }
 
     fn voxel_count(&self) -> usize {
@@ -468,11 +697,43 @@ impl VoxelMap {
         &self.mu[slot(index)]
     }
 
-    /// μ in the voxel containing `p` (base frame, mm) read from `values` (one of [`VoxelMap::values`], fetched
-    /// once by a batch loop), NaN outside the box or where the map does not reach it.
+    /// The grid's constants, for a lookup loop to keep in registers.
     #[inline]
-    pub(crate) fn value_in(&self, values: &[f32], p: &Point3<f64>) -> f32 {
-        self.cell(p).map_or(f32::NAN, |v| values[v])
+    fn grid(&self) -> Grid {
+        Grid { lo: self.lo, per_mm: self.per_mm, dims: self.dims.map(|d| d as f64) }
+    }
+
+    /// Adds to `sum`, in point order, μ (from `values`) at every point `(xs[i], ys[i], zs[i]) + origin` (base
+    /// frame, mm) the map reaches, and returns how many it reaches: the inner loop of μ_v, compiled for the
+    /// processor's widest instruction set (`crate::simd`; the same voxels and bits at every level).
+    pub(crate) fn sum_reached(
+        &self,
+        values: &[f32],
+        origin: [f64; 3],
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        sum: &mut f64,
+    ) -> u64 {
+        let (total, count) = crate::simd::run(SumLoop { grid: self.grid(), values, origin, xs, ys, zs, sum: *sum });
+        *sum = total;
+        count
+    }
+
+    /// μ (from `values`, NaN where not reached) and reachability at every point `(xs[i], ys[i], zs[i]) + origin`
+    /// (base frame, mm), written into `mu` and `reachable`, compiled as [`VoxelMap::sum_reached`] is.
+    #[expect(clippy::too_many_arguments, reason = "the values, the origin, the points as three slices and two outputs")]
+    pub(crate) fn store_values(
+        &self,
+        values: &[f32],
+        origin: [f64; 3],
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        mu: &mut [f64],
+        reachable: &mut [bool],
+    ) {
+        crate::simd::run(StoreLoop { grid: self.grid(), values, origin, xs, ys, zs, mu, reachable });
     }
 
     /// μ of `index` in the voxel containing `p` (base frame, mm), `None` where the map does not reach it.
@@ -554,6 +815,68 @@ mod tests {
         let three: Vec<f64> = (1..=4).map(|i| halton(i, 1)).collect();
         for (a, b) in three.iter().zip([1.0 / 3.0, 2.0 / 3.0, 1.0 / 9.0, 4.0 / 9.0]) {
             assert!((a - b).abs() < 1e-15, "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn the_lookup_loops_read_the_voxel_cell_finds_at_every_level() {
+        let dims = [5, 4, 3];
+        let voxels: usize = dims.iter().product();
+        // Every third voxel not reached; the others hold their index.
+        let values: Vec<f32> = (0..voxels).map(|v| if v % 3 == 0 { f32::NAN } else { v as f32 }).collect();
+        let map = VoxelMap {
+            lo: [-7.3, 2.1, 0.4],
+            voxel_mm: 0.7,
+            per_mm: 1.0 / 0.7,
+            dims,
+            mu: [values.clone(), values.clone(), values.clone()],
+            start: Vec::new(),
+            samples: 0,
+        };
+        // Points inside, on the voxel faces, just outside each face, far away and not a number.
+        let mut points = Vec::new();
+        for k in -2..=8 {
+            for j in -2..=10 {
+                for i in -2..=12 {
+                    let at = [i, j, k].map(|c| f64::from(c) * 0.35);
+                    points.push([at[0] - 7.3, at[1] + 2.1, at[2] + 0.4]);
+                }
+            }
+        }
+        points.extend([[f64::NAN, 3.0, 1.0], [-1.0, f64::INFINITY, 1.0], [1e300, 3.0, 1.0], [-5.0, 3.0, -1e-300]]);
+        let origin = [0.25, -0.5, 0.125];
+        let (xs, ys, zs): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+            points.iter().map(|p| p[0] - origin[0]).collect(),
+            points.iter().map(|p| p[1] - origin[1]).collect(),
+            points.iter().map(|p| p[2] - origin[2]).collect(),
+        );
+        let want: Vec<f32> = (0..points.len())
+            .map(|i| {
+                let p = Point3::new(xs[i] + origin[0], ys[i] + origin[1], zs[i] + origin[2]);
+                map.cell(&p).map_or(f32::NAN, |v| values[v])
+            })
+            .collect();
+        let (mut want_sum, mut want_count) = (0.5, 0);
+        for mu in want.iter().filter(|m| !m.is_nan()) {
+            want_sum += f64::from(*mu);
+            want_count += 1;
+        }
+        assert!(want_count > 100, "the points miss the reached voxels");
+        for &level in crate::simd::Level::ALL {
+            let ran = crate::simd::with_level(level, || {
+                let mut sum = 0.5;
+                let count = map.sum_reached(&values, origin, &xs, &ys, &zs, &mut sum);
+                assert_eq!((sum.to_bits(), count), (want_sum.to_bits(), want_count), "{level:?}");
+                let (mut mu, mut reachable) = (vec![0.0; xs.len()], vec![false; xs.len()]);
+                map.store_values(&values, origin, &xs, &ys, &zs, &mut mu, &mut reachable);
+                for i in 0..xs.len() {
+                    assert_eq!(mu[i].to_bits(), f64::from(want[i]).to_bits(), "{level:?} {:?}", points[i]);
+                    assert_eq!(reachable[i], !want[i].is_nan());
+                }
+            });
+            if ran.is_none() {
+                eprintln!("{level:?}: not on this processor");
+            }
         }
     }
 
