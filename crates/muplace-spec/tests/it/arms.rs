@@ -5,11 +5,9 @@
 use std::ops::ControlFlow;
 
 use muplace_core::{Device, Point};
-use muplace_spec::{EvaluateOverrides, OptimiseOverrides, Spec};
+use muplace_spec::{EvaluateOverrides, OptimiseOverrides};
 
-fn read(text: &str) -> Spec {
-    Spec::from_toml(text, "arms.toml", ".".as_ref()).unwrap_or_else(|e| unreachable!("{e}\n{text}"))
-}
+use crate::common;
 
 /// One Omni below and behind a sphere of radius 15 mm at the origin, a box beside its arm, and the arm check with
 /// capsules of 5 mm, at every point of the 4 mm sampling (the sphere has about 220: fewer than `samples`).
@@ -49,7 +47,7 @@ fn capsule_box(a: &Point, b: &Point, radius: f64, c: [f64; 3], h: [f64; 3]) -> f
 
 #[test]
 fn the_arm_check_is_the_brute_force_capsule_distance() {
-    let spec = read(BESIDE);
+    let spec = common::spec(BESIDE);
     let report = spec.evaluate_devices(&EvaluateOverrides::default()).unwrap_or_else(|e| unreachable!("{e}"));
     let arm = report.arm_clearance.as_ref().unwrap_or_else(|| unreachable!("the spec asks for the check"));
     // Brute force over the 4 mm sampling of the part: the Omni's links at the pose reaching each point (the
@@ -83,7 +81,8 @@ fn the_arm_check_is_the_brute_force_capsule_distance() {
     assert!(p.iter().map(|v| v * v).sum::<f64>().sqrt() <= 15.0, "{p:?}");
     assert!(report.feasible, "{report:?}");
     // Asking for more clearance than there is makes the setup infeasible, with the shortfall in the message.
-    let strict = read(&BESIDE.replace("samples = 1000", &format!("samples = 1000\nclearance = {}", want + 5.0)));
+    let strict =
+        common::spec(&BESIDE.replace("samples = 1000", &format!("samples = 1000\nclearance = {}", want + 5.0)));
     let report = strict.evaluate_devices(&EvaluateOverrides::default()).unwrap_or_else(|e| unreachable!("{e}"));
     let arm = report.arm_clearance.as_ref().unwrap_or_else(|| unreachable!("checked"));
     assert!(!report.feasible && arm.blocked > 0 && !arm.intersecting, "{report:?}");
@@ -119,7 +118,7 @@ radius = 5.0
 
 #[test]
 fn an_obstacle_through_the_arm_is_infeasible_with_a_message_not_an_error() {
-    let spec = read(&walled(""));
+    let spec = common::spec(&walled(""));
     let report = spec.evaluate_devices(&EvaluateOverrides::default()).unwrap_or_else(|e| unreachable!("{e}"));
     let arm = report.arm_clearance.as_ref().unwrap_or_else(|| unreachable!("checked"));
     assert!(!report.feasible, "{report:?}");
@@ -132,12 +131,12 @@ fn an_obstacle_through_the_arm_is_infeasible_with_a_message_not_an_error() {
     let c = report.clearance.as_ref().unwrap_or_else(|| unreachable!("a body and an obstacle"));
     assert!(!c.intersecting, "{c:?}");
     // One point per device is enough to fail, however thin the part is at that spacing.
-    let one = read(&walled("").replace("radius = 5.0\n", "radius = 5.0\nsamples = 1\n"));
+    let one = common::spec(&walled("").replace("radius = 5.0\n", "radius = 5.0\nsamples = 1\n"));
     let report = one.evaluate_devices(&EvaluateOverrides::default()).unwrap_or_else(|e| unreachable!("{e}"));
     let arm = report.arm_clearance.as_ref().unwrap_or_else(|| unreachable!("checked"));
     assert_eq!((arm.samples, arm.blocked), (1, 1), "{arm:?}");
     // Without the check the same setup is feasible.
-    let unchecked = read(&walled("").replace("[arm_clearance]\nradius = 5.0\n", ""));
+    let unchecked = common::spec(&walled("").replace("[arm_clearance]\nradius = 5.0\n", ""));
     let report = unchecked.evaluate_devices(&EvaluateOverrides::default()).unwrap_or_else(|e| unreachable!("{e}"));
     assert!(report.feasible && report.arm_clearance.is_none(), "{report:?}");
 }
@@ -169,7 +168,7 @@ radius = 5.0
 
 #[test]
 fn the_search_treats_the_arm_check_as_a_constraint() {
-    let spec = read(BAR);
+    let spec = common::spec(BAR);
     let o = OptimiseOverrides { budget: Some(600), ..OptimiseOverrides::default() };
     let run = spec.optimise_devices(&o, &mut |_| ControlFlow::Continue(())).unwrap_or_else(|e| unreachable!("{e}"));
     let baseline = run.report.baseline.arm_clearance.as_ref().unwrap_or_else(|| unreachable!("checked"));

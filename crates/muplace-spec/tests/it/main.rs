@@ -3,6 +3,7 @@
 #![expect(clippy::float_cmp, reason = "tests compare floats exactly where bit-identical results are the claim")]
 
 mod arms;
+mod common;
 mod conventions;
 mod devices;
 mod serial;
