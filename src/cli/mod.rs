@@ -274,8 +274,7 @@ fn map(
         figures::map_png(png, device.as_ref(), &frame, index, outputs.plane)?;
     }
     if let Some(mcap) = &outputs.mcap {
-        let summary = serde_json::to_value(&report).map_err(Failure::internal)?;
-        recording::map_mcap(mcap, device.as_ref(), &frame, index, &summary)?;
+        recording::map_mcap(mcap, device.as_ref(), &frame, index, &report)?;
     }
     if json {
         output::print_json(&report)
@@ -343,8 +342,7 @@ fn evaluate(path: &Path, flags: &EvaluateFlags) -> Result<(), Failure> {
             figures::placement_png(png, &placed, &report, None)?;
         }
         if let Some(mcap) = &flags.mcap {
-            let result = serde_json::to_value(&report).map_err(Failure::internal)?;
-            recording::placement_mcap(mcap, &placed, &result, None)?;
+            recording::evaluation_mcap(mcap, &placed, &report)?;
         }
     }
     if flags.json {
@@ -473,8 +471,7 @@ fn optimise(path: Option<&Path>, flags: &EvaluateFlags, seed: Option<u64>, budge
             figures::placement_png(png, &placed, &optimised.report.best, Some(&optimised.report))?;
         }
         if let Some(mcap) = &flags.mcap {
-            let result = serde_json::to_value(&optimised.report).map_err(Failure::internal)?;
-            recording::placement_mcap(mcap, &placed, &result, Some(&optimised.history))?;
+            recording::optimisation_mcap(mcap, &placed, &optimised)?;
         }
     }
     if flags.json {

@@ -23,6 +23,10 @@
 //!   histogram) are `#[pyclass(get_all)]`, so a field added to one is a Python attribute without a change to the
 //!   binding; their `to_dict()`, `__repr__` and `to_toml()` are in the `python` module. The composite reports derive
 //!   `Default` under it, whose serialisation names the keys the binding turns into attributes.
+//! - Feature `figure` (the CLI and the service): a result's PNG figures as muplace-viz's plain data (the `figure`
+//!   and `scene_figure` modules), and its MCAP recordings composed into a muplace-viz `Recording` (the `recording`
+//!   module: frames, the real workspace and the EW as point clouds by μ, the search, the report); the edges only
+//!   choose the file and write it.
 //! - Nothing here prints, reads the terminal or installs signal handlers: progress comes out through a callback,
 //!   cancellation goes in through an `AtomicBool`.
 
@@ -42,6 +46,8 @@ mod placed;
 #[cfg(feature = "python")]
 mod python;
 mod raw;
+#[cfg(feature = "figure")]
+pub mod recording;
 mod report;
 mod run;
 mod sample_cache;
