@@ -20,6 +20,16 @@ fn joints_inside(margin: f64) -> impl Strategy<Value = [f64; 3]> {
     })
 }
 
+/// How closely the library's singular values can follow the SVD's. The library computes them from the tip's
+/// position (its distance from the shoulder gives sin(θ3 − θ2)), and the position is rounded to about ε·σmax·(reach
+/// in joint units); near a stretched or folded arm a small σ is a square root of a small difference, so its error
+/// grows as ε·σmax²/σ (differentiate σ = √(σ²) at a rounded σ²). Far from the singularities this is the SVD's own
+/// 1e-12·σmax; at σmin ≈ 0.01 mm it is a few 1e-10 mm.
+fn position_conditioned_bounds(sigma: [f64; 3]) -> [f64; 3] {
+    let condition = |s: f64| 16.0 * f64::EPSILON * sigma[0] * sigma[0] / s.max(f64::MIN_POSITIVE);
+    sigma.map(|s| 1e-12 * sigma[0] + condition(s))
+}
+
 fn all_joints() -> impl Strategy<Value = [f64; 3]> {
     (-80.0f64..85.0, -30.0f64..135.0, -50.0f64..144.0).prop_map(|(a, b, c)| [a, b, c])
 }
@@ -71,21 +81,34 @@ proptest! {
         svd_values.sort_by(|a, b| b.total_cmp(a));
         let fast = omni.singular_values(&joints);
         let oracle = oracle::closed_form_singular_values(q);
+        let sigma = [svd_values[0], svd_values[1], svd_values[2]];
+        let bounds = position_conditioned_bounds(sigma);
         for k in 0..3 {
-            prop_assert!((fast[k] - svd_values[k]).abs() <= 1e-12 * svd_values[0], "{fast:?} vs SVD {svd_values:?}");
-            prop_assert!((oracle[k] - svd_values[k]).abs() <= 1e-9 * svd_values[0], "{oracle:?} vs SVD {svd_values:?}");
+            prop_assert!((fast[k] - sigma[k]).abs() <= bounds[k], "{fast:?} vs SVD {svd_values:?} (bounds {bounds:?})");
+            prop_assert!((oracle[k] - sigma[k]).abs() <= 1e-9 * sigma[0], "{oracle:?} vs SVD {svd_values:?}");
         }
         for index in ManipulabilityIndex::ALL {
-            let from_svd = index.from_singular_values([svd_values[0], svd_values[1], svd_values[2]]);
+            let from_svd = index.from_singular_values(sigma);
             let from_fast = index.from_singular_values(fast);
-            // The SVD resolves each singular value to about 1e-16·σmax absolutely, so compare each index on
-            // the scale of its value at σ = σmax: 1 for the ratio, σmax for σmin, σmax³ for the product.
+            // How far the index can move when each σ moves within its bound: the largest change over the corners
+            // of the box of σs, plus the SVD's own resolution on the scale of the index at σ = σmax.
             let scale = match index {
                 ManipulabilityIndex::InverseCondition => 1.0,
-                ManipulabilityIndex::MinSingularValue => svd_values[0],
-                _ => svd_values[0].powi(3),
+                ManipulabilityIndex::MinSingularValue => sigma[0],
+                _ => sigma[0].powi(3),
             };
-            prop_assert!((from_svd - from_fast).abs() <= 1e-12 * scale, "{index}: {from_fast} vs {from_svd}");
+            let spread = (0..8)
+                .map(|corner: usize| {
+                    let moved: [f64; 3] = std::array::from_fn(|k| {
+                        if corner >> k & 1 == 1 { sigma[k] + bounds[k] } else { (sigma[k] - bounds[k]).max(0.0) }
+                    });
+                    (index.from_singular_values(moved) - from_svd).abs()
+                })
+                .fold(0.0, f64::max);
+            prop_assert!(
+                (from_svd - from_fast).abs() <= 1e-12 * scale + spread,
+                "{index}: {from_fast} vs {from_svd} (allowed {})", 1e-12 * scale + spread
+            );
         }
     }
 
