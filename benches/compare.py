@@ -666,8 +666,12 @@ sys) is the figure to compare with the goals; every ratio against scipy's DE was
   0.8373–0.8375 and 0.7072–0.7076), within 0.001 of the best known 0.8376 and 0.7081 on every seed; 11 827–12 967
   and 7 315–13 355 evaluations (main 13 460–13 487). The goals of 0.10 s and 0.15 s are **not met**: about 2–3×
   and 2–4× away in CPU time.
-- **Where the time goes** (a cost model: the μ_v kernel costs about 9–12 ns per sample and CMA-ES's own work is
-  a few per cent): the global search still makes 6 000–12 000 coarse evaluations (about 1 000 samples each,
+- **Where the time goes**: a profile of the cube's default run (`perf record -F 2000 -g target/release/muplace
+  optimise cube.toml --json`, cpu-clock sampling, 684 samples, 2026-12-15) puts 79 % of the process in the μ_v
+  kernel's AVX2 loop (`pulp::x86::v3::V3::vectorize`, the runtime-dispatched batch kernel summing μ over the
+  placed samples), 3 % in the reachability grid's build and flood fill, 2 % in `planar_reachable` and 1.5 % in
+  libm's `sincos` (samples near the reach boundary), under 1 % in CMA-ES's sampling and under 1 % in the EW's
+  sampling; so the time is the number of samples scored, at about 9–12 ns per sample. The global search still makes 6 000–12 000 coarse evaluations (about 1 000 samples each,
   0.05–0.11 s), because stopping its restarts earlier (after one stale restart, or counting BIPOP's small runs)
   left seed 2 of the cube in a lower basin (μ_v 0.694–0.701) and seed 0 of the shoulder at 0.824; the medium
   stage makes 400–1 100 evaluations of ~8 000 samples (0.04–0.1 s); the polish 100–450 of 125 000 samples on the
@@ -692,9 +696,12 @@ sys) is the figure to compare with the goals; every ratio against scipy's DE was
   and jobs, sweeps, Python). `scripts/load-test.py --spawn "target/release/muplace serve --addr 127.0.0.1:{port}"
   --spec SPEC --concurrency 2`: a one-sample spec with a custom PHANToM device went from 13.5 to 5 059
   requests/s; with a catalogue device (built once per process already before this change) 2 900–5 200
-  requests/s; the shoulder 61–70 requests/s under this load, bounded by sampling its EW (29 310 samples and the
-  companion sampling for `mu_v_error`) on every request, which the device cache does not touch: the goal of
-  120 requests/s is not met on this loaded machine (see the table above for this run's figures).
+  requests/s. The sampled EW is kept too, in a process-wide sampling cache keyed by the parts, the resolution,
+  the companion and the caps (`crates/muplace-spec/src/sample_cache.rs`: at most 16 samplings and 2 M samples;
+  parts read from files are sampled every time), so a request for the shoulder no longer samples its 29 310
+  samples and their companion: measured idle on 2026-12-15 with `--concurrency 2`, the shoulder 572 requests/s
+  (p50 3.4 ms; goal ≥ 120, met) and a one-sample spec 3 604 requests/s (goal ≥ 1 000, met); the service table
+  above is this run's.
 - **The binding, `Device.manipulability`** (`crates/muplace-py/src/arrays.rs`): the rows are read from the numpy
   buffer in blocks of 4 096, never copied whole (Fortran order in place; C order, numpy's default and this script's
   points, copied block by block into three column buffers that each worker thread keeps, one exact-size pass per
