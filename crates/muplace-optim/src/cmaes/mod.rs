@@ -51,8 +51,8 @@
 //! # Why not the `cmaes` crate
 //!
 //! The `cmaes` crate (0.2) works, but it depends on nalgebra 0.33, rand 0.8 and statrs, i.e. a
-//! second nalgebra and a second rand in a workspace pinned to nalgebra 0.35 and rand 0.10 (see the
-//! project's DEPENDENCIES.md). A CMA-ES is a few hundred lines, and owning them keeps the details
+//! second nalgebra and a second rand in a workspace pinned to nalgebra 0.35 and rand 0.10 (see
+//! `[workspace.dependencies]` in the root `Cargo.toml`). A CMA-ES is a few hundred lines, and owning them keeps the details
 //! that matter here under control: bit-for-bit determinism, population-at-once evaluation,
 //! reflection at the bounds, a cancel flag and an evaluation budget that is never exceeded.
 
