@@ -10,8 +10,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use muplace_core::ManipulabilityIndex;
 use muplace_geometry::{SampleCaps, Unreachable};
 use muplace_spec::options::{self, Setting};
-use muplace_spec::{EvaluateOverrides, Location, OptimiseOverrides, Spec, SpecError};
-use serde::Deserialize;
+use muplace_spec::{EvaluateOverrides, OptimiseOverrides, Spec, SpecError};
 
 use crate::error::ApiError;
 
@@ -120,94 +119,20 @@ fn find_null(value: &serde_json::Value, at: String) -> Option<String> {
     }
 }
 
-/// Only the parts' shapes, for the refusal of shapes that read files. Everything else is ignored here and read by
-/// muplace-spec.
-#[derive(Deserialize)]
-struct ShapesOnly {
-    #[serde(default)]
-    part: Vec<ShapeOnly>,
-    #[serde(default)]
-    obstacle: Vec<ShapeOnly>,
-    /// `[device]`, or `[[device]]` entries (read again by [`DevicesOnly`]).
-    device: Option<toml::Value>,
-}
-
-/// Only `[[device]]` entries' `urdf`, for a spec with several devices.
-#[derive(Deserialize)]
-struct DevicesOnly {
-    device: Vec<UrdfOnly>,
-}
-
-/// Only `[device]`'s `urdf`, for a spec with one device.
-#[derive(Deserialize)]
-struct DeviceOnly {
-    device: Option<UrdfOnly>,
-}
-
-/// Only `[device] urdf`, for the refusal of a serial device read from a file.
-#[derive(Deserialize)]
-struct UrdfOnly {
-    urdf: Option<toml::Spanned<toml::Value>>,
-}
-
-#[derive(Deserialize)]
-struct ShapeOnly {
-    shape: Option<toml::Spanned<toml::Value>>,
-}
-
-/// Refuse parts whose shape reads a file on the server (`mesh`, `trajectory`), located like the CLI's errors.
+/// Refuse specs that name a file on the server (`mesh` and `trajectory` parts, a serial device's `urdf`; found by
+/// [`muplace_spec::file_references`]), located like the CLI's errors.
 fn refuse_files(text: &str, file: &str) -> Result<(), ApiError> {
-    // A body that does not have this much structure is refused by muplace-spec, which says why.
-    let Ok(shapes) = toml::from_str::<ShapesOnly>(text) else { return Ok(()) };
-    let urdfs: Vec<(String, toml::Spanned<toml::Value>)> = match &shapes.device {
-        Some(toml::Value::Array(_)) => toml::from_str::<DevicesOnly>(text)
-            .map(|d| {
-                let entries = d.device.into_iter().enumerate();
-                entries.filter_map(|(i, d)| d.urdf.map(|u| (format!("device[{}].urdf", i + 1), u))).collect()
-            })
-            .unwrap_or_default(),
-        Some(_) => toml::from_str::<DeviceOnly>(text)
-            .ok()
-            .and_then(|d| d.device.and_then(|d| d.urdf))
-            .map(|u| vec![("device.urdf".to_owned(), u)])
-            .unwrap_or_default(),
-        None => Vec::new(),
-    };
-    if let Some((key, urdf)) = urdfs.into_iter().next() {
-        let e = SpecError::Invalid {
-            location: Location::new(file, text, urdf.span()),
-            key,
-            message: "a serial device's `urdf` reads a file, and the service does not read files on the server for \
-                      a network client; use the CLI (`muplace evaluate SPEC`) for a URDF, or describe the chain \
-                      with a DH table (`dh = [[a, alpha, d, theta], ...]`)"
-                .to_owned(),
-            source_text: Arc::from(text),
-        };
-        return Err(ApiError::new(StatusCode::BAD_REQUEST, "file_not_allowed", e.to_string()));
-    }
-    let parts = shapes.part.iter().enumerate().map(|(i, p)| ("part", i, p));
-    for (table, i, part) in parts.chain(shapes.obstacle.iter().enumerate().map(|(i, p)| ("obstacle", i, p))) {
-        let Some(shape) = &part.shape else { continue };
-        if let toml::Value::String(name) = shape.get_ref()
-            && (name == "mesh" || name == "trajectory")
-        {
-            {
-                let source: Arc<str> = Arc::from(text);
-                let e = SpecError::Invalid {
-                    location: Location::new(file, text, shape.span()),
-                    key: format!("{table}[{}].shape", i + 1),
-                    message: format!(
-                        "shape = \"{name}\" reads a file, and the service does not read files on the server for a \
-                         network client; use the CLI (`muplace evaluate SPEC`) for specs with meshes or trajectories, \
-                         or describe the part with box, sphere, cylinder, cone, capsule or pipe-sector"
-                    ),
-                    source_text: source,
-                };
-                return Err(ApiError::new(StatusCode::BAD_REQUEST, "file_not_allowed", e.to_string()));
-            }
+    match muplace_spec::file_references(text, file).first() {
+        None => Ok(()),
+        Some(reference) => {
+            let e = reference.refusal(
+                text,
+                "the service does not read files on the server for a network client (the CLI, `muplace evaluate \
+                 SPEC`, reads them)",
+            );
+            Err(ApiError::new(StatusCode::BAD_REQUEST, "file_not_allowed", e.to_string()))
         }
     }
-    Ok(())
 }
 
 /// Parse and validate a spec body (CPU work: call it off the async runtime).

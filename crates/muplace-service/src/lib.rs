@@ -31,7 +31,8 @@
 //! carry as `Authorization: Bearer TOKEN` (compared in constant time; `401 unauthorized` otherwise).
 //!
 //! Specs from the network must not read the server's files: parts with `shape = "mesh"` or
-//! `shape = "trajectory"` (which name a file) are refused with `400 {error: "file_not_allowed"}`.
+//! `shape = "trajectory"` and serial devices with `urdf` (which name a file; found by
+//! `muplace_spec::file_references`) are refused with `400 {error: "file_not_allowed"}`.
 
 mod access;
 mod body;

@@ -95,6 +95,7 @@ impl Spec {
         spec.optimise.bounds = [None; 3];
         spec
     }
+
     /// The evaluations a comparison of `devices` (catalogue names; all when `None`) plans in all: each device's
     /// [`Spec::planned_evaluations`], the length of a progress bar. The searches may stop before.
     ///
@@ -106,6 +107,34 @@ impl Spec {
         overrides: &OptimiseOverrides,
     ) -> Result<usize, SpecError> {
         Ok(devices.map_or_else(|| catalogue().len(), <[String]>::len) * self.planned_evaluations(overrides)?)
+    }
+
+    /// The catalogue devices that [`Spec::compare`] runs for `devices` (names, trimmed; every catalogue device
+    /// when `None`): the check of the names that the CLI's `--devices` and the service's `?devices=` share.
+    ///
+    /// ```
+    /// let spec = muplace_spec::Spec::from_toml("[[part]]\nshape = \"sphere\"\nradius = 20.0\n", "s.toml", ".".as_ref())?;
+    /// assert_eq!(spec.compared_devices(Some(&[" touch ".to_owned()]))?[0].name(), "touch");
+    /// assert_eq!(spec.compared_devices(None)?.len(), muplace_core::catalogue().len());
+    /// let e = spec.compared_devices(Some(&["nope".to_owned()])).err().map(|e| e.to_string()).unwrap_or_default();
+    /// assert!(e.contains("unknown device model `nope`"), "{e}");
+    /// # Ok::<(), muplace_spec::SpecError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SpecError::Device`] for a name that is not in the catalogue, [`SpecError::Spec`] for an empty list.
+    pub fn compared_devices(&self, devices: Option<&[String]>) -> Result<Vec<Arc<dyn Device>>, SpecError> {
+        match devices {
+            None => Ok(catalogue().to_vec()),
+            Some([]) => Err(SpecError::Spec {
+                file: self.file.clone(),
+                message: "compare needs at least one device; see `muplace devices` for the catalogue".to_owned(),
+            }),
+            Some(names) => names
+                .iter()
+                .map(|n| catalogue_device(n.trim()).map_err(|source| SpecError::Device { source }))
+                .collect(),
+        }
     }
 
     /// Optimise the spec's EW on each of `devices` (catalogue names; every catalogue device when `None`), in
@@ -150,19 +179,7 @@ impl Spec {
         progress: &(dyn Fn(CompareProgress<'_>) + Sync),
     ) -> Result<Comparison, SpecError> {
         let started = Instant::now();
-        let devices: Vec<Arc<dyn Device>> = match devices {
-            None => catalogue().to_vec(),
-            Some([]) => {
-                return Err(SpecError::Spec {
-                    file: self.file.clone(),
-                    message: "compare needs at least one device; see `muplace devices` for the catalogue".to_owned(),
-                });
-            }
-            Some(names) => names
-                .iter()
-                .map(|n| catalogue_device(n.trim()).map_err(|source| SpecError::Device { source }))
-                .collect::<Result<_, _>>()?,
-        };
+        let devices = self.compared_devices(devices)?;
         let mut overrides = overrides.clone();
         overrides.evaluate.placement = None;
         // Shared by every device's search: set on Ctrl-C, a cancelled job, or here when the time limit passes.

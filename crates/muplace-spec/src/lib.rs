@@ -9,6 +9,9 @@
 //! - [`Spec::evaluate`] and [`Spec::optimise`] run the spec through muplace-geometry and muplace-optim and return
 //!   the result objects of docs/model.md#reports ([`EvaluationReport`], [`OptimisationReport`]), which serialise to
 //!   exactly the keys of `--json`.
+//! - [`file_references`] lists the places where a spec's text names a file on the machine that runs it (`mesh`
+//!   and `trajectory` parts, a serial device's `urdf`), located, so that a front end that reads no files (the
+//!   service) refuses them with [`FileReference::refusal`].
 //! - A spec with `[[device]]` entries places several devices around one fixed EW ([`DeviceSet`], the `multi`
 //!   module): [`Spec::evaluate_devices`] and [`Spec::optimise_devices`] return per-device and combined reports
 //!   ([`DevicesEvaluationReport`], [`DevicesOptimisationReport`]); the one-device runs refuse such a spec.
@@ -34,6 +37,7 @@ mod devices;
 mod error;
 #[cfg(feature = "figure")]
 pub mod figure;
+mod files;
 mod map;
 mod mount;
 mod multi;
@@ -55,6 +59,7 @@ pub use device_cache::CAPACITY as DEVICE_CACHE_CAPACITY;
 pub use device_score::DeviceScore;
 pub use devices::{DeviceListing, ListedDevice, device_listing};
 pub use error::{Location, SpecError};
+pub use files::{FileKind, FileReference, file_references};
 pub use map::{BoundsReport, MapReport, MuDistribution};
 pub use mount::MountReport;
 pub use multi::{

@@ -63,6 +63,23 @@ pub(crate) enum RawShape {
 }
 
 impl RawShape {
+    /// Every shape, in the order of docs/spec-format.md.
+    pub const ALL: [Self; 8] = [
+        Self::Box,
+        Self::Sphere,
+        Self::Cylinder,
+        Self::Cone,
+        Self::Capsule,
+        Self::PipeSector,
+        Self::Mesh,
+        Self::Trajectory,
+    ];
+
+    /// Whether the shape reads a file (`path`).
+    pub fn reads_file(self) -> bool {
+        matches!(self, Self::Mesh | Self::Trajectory)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Box => "box",

@@ -37,18 +37,15 @@ pub(crate) async fn submit(
                     .to_owned(),
             ));
         }
-        if let Some(bad) = names.iter().find(|n| muplace_core::catalogue_device(n).is_err()) {
-            let known = muplace_core::catalogue_names().join(", ");
-            return Err(ApiError::bad_request(format!(
-                "query parameter `devices`: unknown device `{bad}`; the catalogue has {known}"
-            )));
-        }
     }
     let o = body::overrides(&query, true)?;
     let request = SpecRequest::new(&state, &headers, body)?;
     let cap = state.config.max_samples;
     let evaluate = o.evaluate;
     let spec = state.gate.run(move || request.spec(&evaluate, cap)).await?;
+    // The names are muplace-spec's to check (the same check as `muplace compare --devices`).
+    spec.compared_devices(devices.as_deref())
+        .map_err(|e| ApiError::bad_request(format!("query parameter `devices`: {e}")))?;
     let overrides = o.optimise(Arc::new(AtomicBool::new(false)));
     let budget = spec.planned_comparison_evaluations(devices.as_deref(), &overrides)?;
     let job = state.jobs.submit(Arc::new(spec), overrides, budget, JobKind::Compare(devices))?;
