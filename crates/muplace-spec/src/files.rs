@@ -87,7 +87,7 @@ pub fn file_references(text: &str, file: &str) -> Vec<FileReference> {
     let root = root.into_inner();
     let mut found = Vec::new();
     for table in ["part", "obstacle"] {
-        let Some(DeValue::Array(items)) = root.get(table).map(|v| v.get_ref()) else { continue };
+        let Some(DeValue::Array(items)) = root.get(table).map(toml::Spanned::get_ref) else { continue };
         for (i, item) in items.iter().enumerate() {
             let DeValue::Table(t) = item.get_ref() else { continue };
             let Some(shape) = t.get("shape") else { continue };
@@ -106,7 +106,7 @@ pub fn file_references(text: &str, file: &str) -> Vec<FileReference> {
             found.push(FileReference { key, location: Location::new(file, text, value.span()), kind: FileKind::Urdf });
         }
     };
-    match root.get("device").map(|v| v.get_ref()) {
+    match root.get("device").map(toml::Spanned::get_ref) {
         Some(DeValue::Table(t)) => urdf("device.urdf".to_owned(), t),
         Some(DeValue::Array(items)) => {
             for (i, item) in items.iter().enumerate() {

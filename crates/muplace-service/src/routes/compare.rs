@@ -29,14 +29,13 @@ pub(crate) async fn submit(
     state.refuse_when_closing()?;
     let devices: Option<Vec<String>> =
         query.remove("devices").map(|d| d.split(',').map(|n| n.trim().to_owned()).filter(|n| !n.is_empty()).collect());
-    if let Some(names) = &devices {
-        if names.is_empty() {
-            return Err(ApiError::bad_request(
-                "query parameter `devices`: list at least one catalogue device (GET /v1/devices), or leave it out \
-                 to compare them all"
-                    .to_owned(),
-            ));
-        }
+    // `devices=` with no name: said in the query's words here; the names themselves are checked below.
+    if devices.as_ref().is_some_and(Vec::is_empty) {
+        return Err(ApiError::bad_request(
+            "query parameter `devices`: list at least one catalogue device (GET /v1/devices), or leave it out to \
+             compare them all"
+                .to_owned(),
+        ));
     }
     let o = body::overrides(&query, true)?;
     let request = SpecRequest::new(&state, &headers, body)?;
