@@ -3,7 +3,6 @@
 //! with `--spec`, scores the spec with the nominal and the fitted device through muplace-spec.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use clap::ValueEnum;
 use std::collections::BTreeMap;
@@ -12,8 +11,7 @@ use muplace_calibrate::{
     AngleUnit, Calibration, CalibrationError, CalibrationOptions, LengthUnit, ParameterReport, ReadOptions, Recording,
     SolverOptions, Start,
 };
-use muplace_core::Device;
-use muplace_spec::{DeviceScore, OptimiseOverrides, Spec};
+use muplace_spec::{CalibrationComparison, ScoredGeometry, Spec};
 use serde::Serialize;
 
 use super::{Failure, output};
@@ -128,31 +126,8 @@ fn start_values(args: &CalibrateArgs) -> Result<Vec<(String, f64)>, Failure> {
         .collect()
 }
 
-/// The nominal and fitted runs of `--spec`.
-#[derive(Debug, Serialize)]
-struct SpecRun {
-    /// The device's geometry keys (mm, degrees): `l1`, `l2` of a PHANToM; `a` … `s`, `phi1` … of a delta.
-    geometry: BTreeMap<String, f64>,
-    /// μ_v at the spec's placement and optimised.
-    #[serde(flatten)]
-    score: DeviceScore,
-}
-
-#[derive(Debug, Serialize)]
-struct SpecComparison {
-    file: String,
-    /// The geometry keys that were fitted (the table shows these).
-    fitted_geometry: Vec<String>,
-    nominal: SpecRun,
-    fitted: SpecRun,
-}
-
-fn spec_run(spec: &Spec, device: Arc<dyn Device>, geometry: BTreeMap<String, f64>) -> Result<SpecRun, Failure> {
-    let score = spec.score_device(device, &OptimiseOverrides::default()).map_err(Failure::from)?;
-    Ok(SpecRun { geometry, score })
-}
-
-fn compare_spec(path: &Path, calibration: &Calibration) -> Result<SpecComparison, Failure> {
+/// The spec of `--spec` scored with the nominal and the fitted device ([`Spec::compare_calibration`]).
+fn compare_spec(path: &Path, calibration: &Calibration) -> Result<CalibrationComparison, Failure> {
     let spec = Spec::from_file(path).map_err(Failure::from)?;
     let start = calibration.start();
     let fitted = calibration.fitted_device(&format!("{}-fitted", start.name()))?;
@@ -161,19 +136,13 @@ fn compare_spec(path: &Path, calibration: &Calibration) -> Result<SpecComparison
     let geometry = |value: fn(&ParameterReport) -> f64| -> BTreeMap<String, f64> {
         keys.iter().filter_map(|k| report.parameter(k)).map(|p| (p.key.clone(), value(p))).collect()
     };
-    Ok(SpecComparison {
-        file: spec.file.clone(),
-        fitted_geometry: keys
-            .iter()
-            .filter(|k| report.parameter(k).is_some_and(|p| p.fitted))
-            .map(|k| (*k).to_owned())
-            .collect(),
-        nominal: spec_run(&spec, start.device(), geometry(|p| p.start))?,
-        fitted: spec_run(&spec, fitted, geometry(|p| p.value))?,
-    })
+    let fitted_keys =
+        keys.iter().filter(|k| report.parameter(k).is_some_and(|p| p.fitted)).map(|k| (*k).to_owned()).collect();
+    spec.compare_calibration((start.device(), geometry(|p| p.start)), (fitted, geometry(|p| p.value)), fitted_keys)
+        .map_err(Failure::from)
 }
 
-fn spec_table(c: &SpecComparison) -> String {
+fn spec_table(c: &CalibrationComparison) -> String {
     use std::fmt::Write as _;
     let mut out = format!("\nspec {}: nominal vs fitted device\n", c.file);
     let _ = writeln!(
@@ -191,7 +160,7 @@ fn spec_table(c: &SpecComparison) -> String {
             r.optimised_mu_v, r.optimised_reachable_fraction
         );
     }
-    let geometry = |r: &SpecRun| {
+    let geometry = |r: &ScoredGeometry| {
         c.fitted_geometry
             .iter()
             .map(|k| format!("{k} = {:.3}", r.geometry.get(k).copied().unwrap_or(f64::NAN)))
@@ -230,7 +199,7 @@ struct Output<'a> {
     #[serde(flatten)]
     report: &'a muplace_calibrate::CalibrationReport,
     #[serde(skip_serializing_if = "Option::is_none")]
-    spec: Option<&'a SpecComparison>,
+    spec: Option<&'a CalibrationComparison>,
 }
 
 /// Run `muplace calibrate`.
