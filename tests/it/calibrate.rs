@@ -120,6 +120,31 @@ fn a_phantom_recording_fits_from_the_table_output() {
     assert!(png.is_file());
 }
 
+#[test]
+fn spec_scores_the_nominal_and_the_fitted_device() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
+    let csv = write_csv(dir.path(), "touch.csv", HEADER, &phantom_rows(300));
+    let spec = dir.path().join("ball.toml");
+    std::fs::write(&spec, "[[part]]\nshape = \"sphere\"\nradius = 20.0\n[optimise]\nbudget = 300\n")
+        .unwrap_or_else(|e| unreachable!("{e}"));
+    let args = ["calibrate", csv.to_str().unwrap_or_default(), "--family", "phantom", "--fit", "links,base_offset"];
+    let (code, stdout, stderr) =
+        muplace(&[&args[..], &["--json", "--spec", spec.to_str().unwrap_or_default()]].concat());
+    assert_eq!(code, 0, "{stderr}");
+    let c = &json(&stdout)["spec"];
+    assert!(c["file"].as_str().is_some_and(|f| f.ends_with("ball.toml")), "{c}");
+    assert_eq!(c["fitted_geometry"], serde_json::json!(["l1", "l2"]));
+    // The fitted links are the recording's (134, 132.5 mm); both devices score the sphere.
+    for (key, truth) in [("l1", 134.0), ("l2", 132.5)] {
+        let fitted = c["fitted"]["geometry"][key].as_f64().unwrap_or(f64::NAN);
+        assert!((fitted - truth).abs() < 1e-6, "{key}: {fitted}");
+    }
+    for run in ["nominal", "fitted"] {
+        assert!(c[run]["optimised_mu_v"].as_f64().is_some_and(|m| m > 0.0), "{c}");
+        assert!(c[run]["mu_v_at_placement"].is_null(), "{c}");
+    }
+}
+
 /// Every kind of bad input, for both families: exit 2 and a message that says what is wrong.
 #[test]
 fn bad_recordings_exit_2_with_their_message() {
