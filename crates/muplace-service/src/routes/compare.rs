@@ -29,26 +29,22 @@ pub(crate) async fn submit(
     state.refuse_when_closing()?;
     let devices: Option<Vec<String>> =
         query.remove("devices").map(|d| d.split(',').map(|n| n.trim().to_owned()).filter(|n| !n.is_empty()).collect());
-    if let Some(names) = &devices {
-        if names.is_empty() {
-            return Err(ApiError::bad_request(
-                "query parameter `devices`: list at least one catalogue device (GET /v1/devices), or leave it out \
-                 to compare them all"
-                    .to_owned(),
-            ));
-        }
-        if let Some(bad) = names.iter().find(|n| muplace_core::catalogue_device(n).is_err()) {
-            let known = muplace_core::catalogue_names().join(", ");
-            return Err(ApiError::bad_request(format!(
-                "query parameter `devices`: unknown device `{bad}`; the catalogue has {known}"
-            )));
-        }
+    // `devices=` with no name: said in the query's words here; the names themselves are checked below.
+    if devices.as_ref().is_some_and(Vec::is_empty) {
+        return Err(ApiError::bad_request(
+            "query parameter `devices`: list at least one catalogue device (GET /v1/devices), or leave it out to \
+             compare them all"
+                .to_owned(),
+        ));
     }
     let o = body::overrides(&query, true)?;
     let request = SpecRequest::new(&state, &headers, body)?;
     let cap = state.config.max_samples;
     let evaluate = o.evaluate;
     let spec = state.gate.run(move || request.spec(&evaluate, cap)).await?;
+    // The names are muplace-spec's to check (the same check as `muplace compare --devices`).
+    spec.compared_devices(devices.as_deref())
+        .map_err(|e| ApiError::bad_request(format!("query parameter `devices`: {e}")))?;
     let overrides = o.optimise(Arc::new(AtomicBool::new(false)));
     let budget = spec.planned_comparison_evaluations(devices.as_deref(), &overrides)?;
     let job = state.jobs.submit(Arc::new(spec), overrides, budget, JobKind::Compare(devices))?;
