@@ -224,9 +224,15 @@ def cube_points(np, spacing: float, centre) -> "np.ndarray":
 # Differential evolution on the Rust optimiser's objective.
 
 
+# The sampling DE scores its candidates on (mm): issue #17 compares against DE on a sampling no finer than 5 mm,
+# which gives DE the cheaper objective; its best placement is then scored at the spec's resolution (2 mm).
+DE_RESOLUTION_MM = 5.0
+
+
 def de_search(np, muplace, spec, bounds, maxiter: int, threads: int, seed: int = 0):
-    """scipy's differential_evolution on the penalised μ_v; each evaluation is the binding's Spec.evaluate at the
-    spec's resolution. Population members are scored on `threads` threads (the binding releases the GIL)."""
+    """scipy's differential_evolution on the penalised μ_v; each evaluation is the binding's Spec.evaluate at
+    DE_RESOLUTION_MM. Population members are scored on `threads` threads (the binding releases the GIL); the best
+    member is evaluated again at the spec's resolution."""
     from scipy.optimize import differential_evolution
     from scipy.spatial.transform import Rotation
 
@@ -234,7 +240,8 @@ def de_search(np, muplace, spec, bounds, maxiter: int, threads: int, seed: int =
 
     def objective_one(v):
         q = Rotation.from_rotvec(v[3:]).as_quat()  # x, y, z, w
-        ev = spec.evaluate(position=[float(v[0]), float(v[1]), float(v[2])], quaternion_wxyz=[q[3], q[0], q[1], q[2]])
+        ev = spec.evaluate(position=[float(v[0]), float(v[1]), float(v[2])], quaternion_wxyz=[q[3], q[0], q[1], q[2]],
+                           resolution=DE_RESOLUTION_MM)
         violation = max(0.0, 1.0 - ev.reachable_fraction)
         penalty = 0.05 + 2.0 * violation if violation > 0 else 0.0
         return -(ev.mu_v - penalty)
@@ -497,7 +504,8 @@ def render(r: dict, quick: bool, de_maxiter: int, threads: int) -> str:
 
     w("## Placement search: muplace optimise against scipy differential evolution\n")
     w(f"Full 6 DoF, the same objective and bounds; DE (`popsize = 15`, `maxiter = {de_maxiter}`, `polish = False`, "
-      f"seed 0) scores each candidate with the binding's `Spec.evaluate` at the spec's resolution (2 mm), "
+      f"seed 0) scores each candidate with the binding's `Spec.evaluate` on a {DE_RESOLUTION_MM:g} mm sampling (the goal's "
+      f"coarsest allowed) and its best placement again at the spec's resolution (2 mm, the μ_v shown), "
       f"population members on {threads} threads. muplace: default budgets, seed 0.\n")
     w("| case | muplace CLI | binding `Spec.optimise` | scipy DE | DE ÷ CLI | μ_v muplace | μ_v DE | evaluations muplace / DE | peak RSS CLI / DE |")
     w("|---|---|---|---|---|---|---|---|---|")
@@ -507,7 +515,8 @@ def render(r: dict, quick: bool, de_maxiter: int, threads: int) -> str:
           f"{s['muplace_evaluations']} / {s['de_evaluations']} | {s['peak_mib']['cli']:.0f} / {s['peak_mib']['de']:.0f} MiB |")
     w("")
     w("The CLI time is the whole process (parse, sample three resolutions, search, report with baseline and "
-      "sensitivity). DE's evaluations are full evaluations at 2 mm; muplace spends most of its evaluations on a "
+      "sensitivity). DE's evaluations are full evaluations on the 5 mm sampling (each through the binding's "
+      "sampling cache, so the EW is sampled once per resolution); muplace spends most of its evaluations on a "
       "coarse sampling (about 1 000 samples), refines on a medium one and polishes at the spec's resolution. A DE "
       "run that ends below muplace's μ_v makes its ratio a lower bound.\n")
 
@@ -680,6 +689,26 @@ sys) is the figure to compare with the goals; every ratio against scipy's DE was
   would need the medium optimum to be feasible and converged at the fine resolution already; a faster μ_v
   kernel (the cube at 2 mm in 0.2 ms instead of ~1.1 ms) would bring the cube near the goal at the same
   evaluations.
+- **What stands in the way of the goals this run does not meet** (the goal table above says by how much):
+  - *The batch kernel at 1.5 ns/pt and μ_v of the cube at 0.2 ms*: the kernel runs the AVX2 (or AVX-512) loop
+    chosen at run time, and its cost is the divide/square-root unit (4 square roots and 2 divisions per point,
+    exact and in a fixed order so that every dispatch level gives the same bits; see point 5 below). On 1 M points
+    read from memory the VM's bandwidth (about 7–10 GB/s for both cores, 33 bytes per point in and out) is a
+    floor of roughly 3.3–4.7 ns/pt by itself, above the 1.5 ns/pt goal; μ_v reads its samples from cache and
+    would need about 1.6 ns per sample on two cores, which only a cheaper closed form (2 square roots and 1
+    division, tried on branch `kernel`; it changes the last bits of every μ_v the committed tables pin) and
+    wider vectors could reach.
+  - *The binding within 1.3× of the two-thread kernel*: the binding's extra instructions are the C-order rows'
+    copy into columns (about 7 % over the kernel, callgrind above); in wall time it also writes fresh numpy
+    output arrays every call (9 MB of new pages, touched for the first time) and reads the 24 MB input in row
+    order, while criterion's kernel writes into buffers it reuses; these memory costs were not profiled further.
+    ≥ 50× numpy needs the kernel goal first (the binding cannot be faster than the kernel it calls).
+  - *`muplace optimise` at 0.10 s / 0.15 s and ≥ 100× DE*: the profile above (79 % in the μ_v kernel) makes the
+    process's time the number of samples scored. DE on the 5 mm sampling scores about 1 900 samples per
+    candidate on the shoulder and 8 000 on the cube (the binding's sampling cache samples the EW once, so each
+    candidate costs only its μ_v sum), so 100× that DE run asks for the whole muplace process in a few tens of
+    milliseconds: the same barrier as the 0.10 s goal, fewer coarse evaluations (which cost quality on two
+    seeds, see above) or a faster kernel.
 - **The several-device search** (`examples/shoulder-bimanual.toml`, seeds 0–2): `converged: true` (main:
   false), combined μ_v 0.6957 / 0.6991 / 0.6956 (main 0.6944 / 0.6881 / 0.6952), about 0.85–0.98 s of CPU
   (main 0.85–0.99 s). A device's own yaw is flat there too (μ does not change, only its body moves), so the

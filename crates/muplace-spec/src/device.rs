@@ -73,7 +73,7 @@ impl Reader<'_> {
         }
         let key = e.key();
         let at = key.and_then(|k| spans.iter().find(|(name, _, _)| name == k)).map_or(named, |(_, _, v)| v.clone());
-        self.invalid(at, key.map_or_else(|| prefix.to_owned(), |k| format!("{prefix}.{k}")), e.to_string())
+        self.invalid_because(at, key.map_or_else(|| prefix.to_owned(), |k| format!("{prefix}.{k}")), e.clone())
     }
 
     /// The catalogue device `name` (asked for at `at`); `first_key`, the table's first key besides `model` and
@@ -196,7 +196,7 @@ impl Reader<'_> {
                 ));
             }
             (Some(f), None) => Some((
-                family(f.get_ref()).map_err(|e| self.invalid(f.span(), format!("{prefix}.family"), e.to_string()))?,
+                family(f.get_ref()).map_err(|e| self.invalid_because(f.span(), format!("{prefix}.family"), e))?,
                 f,
             )),
             (None, Some(m)) => family_of_model.map(|fam| (fam, m)),

@@ -10,10 +10,10 @@ use crate::options::Setting;
 pub struct Location {
     /// The file's name as the user gave it (or `<string>` for text).
     pub file: String,
-    /// 1-based line.
-    pub line: usize,
+    /// 1-based line (`u32`, as editors and language servers count: it keeps the error small).
+    pub line: u32,
     /// 1-based column (characters).
-    pub column: usize,
+    pub column: u32,
     /// Byte range in the source.
     pub span: Range<usize>,
 }
@@ -24,8 +24,9 @@ impl Location {
     pub fn new(file: &str, source: &str, span: Range<usize>) -> Self {
         let start = span.start.min(source.len());
         let before = source.get(..start).unwrap_or("");
-        let line = before.matches('\n').count() + 1;
-        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX).saturating_add(1);
+        let line = count(before.matches('\n').count());
+        let column = count(before.rsplit('\n').next().map_or(0, |l| l.chars().count()));
         Self { file: file.to_owned(), line, column, span }
     }
 }
@@ -33,6 +34,23 @@ impl Location {
 impl std::fmt::Display for Location {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}:{}:{}", self.file, self.line, self.column)
+    }
+}
+
+/// A lower crate's error kept inside a located [`SpecError::Invalid`]: one pointer wide, so that the error
+/// stays small; its text and its sources are the inner error's.
+#[derive(Debug)]
+pub struct Cause(pub Box<dyn std::error::Error + Send + Sync>);
+
+impl std::fmt::Display for Cause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for Cause {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
     }
 }
 
@@ -69,6 +87,11 @@ pub enum SpecError {
         message: String,
         /// The source text, for rendering.
         source_text: Arc<str>,
+        /// The lower crate's error that `message` reports at the key (a shape's constructor, a mesh or
+        /// trajectory reader, a family's parameters, a name's parser), kept with its type; `None` when the spec
+        /// reader found the fault itself.
+        #[source]
+        cause: Option<Arc<Cause>>,
     },
     /// An option's value is out of its range or not of its kind (a flag, a query parameter, a Python argument;
     /// the spec reader turns it into [`SpecError::Invalid`] at the key). See [`crate::options`].
@@ -148,6 +171,25 @@ impl SpecError {
     pub fn location(&self) -> Option<&Location> {
         match self {
             Self::Syntax { location, .. } | Self::Invalid { location, .. } => Some(location),
+            _ => None,
+        }
+    }
+
+    /// The lower crate's error that a located fault reports ([`SpecError::Invalid`]'s `cause`), with its type, to
+    /// downcast; `None` for faults the spec reader found itself and for the other variants (whose sources are
+    /// their `source` fields).
+    ///
+    /// ```
+    /// let text = "[[part]]\nshape = \"box\"\nsize = [10.0, 10.0, 10.0]\n[evaluate]\nindex = \"speed\"\n";
+    /// let err = muplace_spec::Spec::from_toml(text, "s.toml", ".".as_ref()).expect_err("an unknown index");
+    /// assert!(err.to_string().starts_with("s.toml:5:9: `evaluate.index`"), "{err}");
+    /// let core = err.cause().and_then(|c| c.downcast_ref::<muplace_core::CoreError>());
+    /// assert!(core.is_some(), "the parser's own error is kept: {err:?}");
+    /// ```
+    #[must_use]
+    pub fn cause(&self) -> Option<&(dyn std::error::Error + Send + Sync + 'static)> {
+        match self {
+            Self::Invalid { cause, .. } => cause.as_deref().map(|c| &*c.0),
             _ => None,
         }
     }

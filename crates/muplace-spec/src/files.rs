@@ -56,6 +56,7 @@ impl FileReference {
             key: self.key.clone(),
             message,
             source_text: Arc::from(text),
+            cause: None,
         }
     }
 }
@@ -130,7 +131,7 @@ mod tests {
                     urdf = \"x.urdf\"\n[[part]]\nshape = \"box\"\nsize = [1.0, 1.0, 1.0]\n[[part]]\nshape = \"trajectory\"\n\
                     [[obstacle]]\nshape = \"mesh\"\n";
         let found = file_references(text, "t.toml");
-        let keys: Vec<(&str, usize)> = found.iter().map(|f| (f.key.as_str(), f.location.line)).collect();
+        let keys: Vec<(&str, u32)> = found.iter().map(|f| (f.key.as_str(), f.location.line)).collect();
         assert_eq!(keys, [("part[2].shape", 12), ("obstacle[1].shape", 14), ("device[2].urdf", 7)]);
         assert_eq!(found[0].kind, FileKind::Shape("trajectory"));
         assert_eq!(found[2].kind, FileKind::Urdf);

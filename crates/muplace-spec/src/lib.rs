@@ -64,7 +64,7 @@ pub use compare::{CompareProgress, Comparison, ComparisonRow};
 pub use device_cache::CAPACITY as DEVICE_CACHE_CAPACITY;
 pub use device_score::{CalibrationComparison, DeviceScore, ScoredGeometry};
 pub use devices::{DeviceListing, ListedDevice, device_listing};
-pub use error::{Location, SpecError};
+pub use error::{Cause, Location, SpecError};
 pub use files::{FileKind, FileReference, file_references};
 pub use map::{BoundsReport, MapReport, MuDistribution};
 pub use mount::MountReport;

@@ -237,11 +237,12 @@ impl Reader<'_> {
                 Some(v) => {
                     let v = self.own::<f64>(v, &format!("{prefix}.min_reachable"))?;
                     self.checked(v.span(), crate::options::min_reachable(*v.get_ref())).map_err(|e| match e {
-                        SpecError::Invalid { location, message, source_text, .. } => SpecError::Invalid {
+                        SpecError::Invalid { location, message, source_text, cause, .. } => SpecError::Invalid {
                             location,
                             key: format!("{prefix}.min_reachable"),
                             message,
                             source_text,
+                            cause,
                         },
                         other => other,
                     })?

@@ -124,6 +124,24 @@ impl Reader<'_> {
             key: key.into(),
             message: message.into(),
             source_text: self.source.clone(),
+            cause: None,
+        }
+    }
+
+    /// [`Reader::invalid`] for a lower crate's error: its text is the message, and the error itself is kept as
+    /// the source.
+    pub(crate) fn invalid_because(
+        &self,
+        span: std::ops::Range<usize>,
+        key: impl Into<String>,
+        cause: impl std::error::Error + Send + Sync + 'static,
+    ) -> SpecError {
+        SpecError::Invalid {
+            location: Location::new(self.file, self.source, span),
+            key: key.into(),
+            message: cause.to_string(),
+            source_text: self.source.clone(),
+            cause: Some(Arc::new(crate::error::Cause(Box::new(cause)))),
         }
     }
 
@@ -288,7 +306,7 @@ impl Reader<'_> {
         };
         let span_of = |v: &Option<S<f64>>| v.as_ref().map_or(raw.span(), S::span);
         let geometry = |r: Result<Shape, GeometryError>, s: std::ops::Range<usize>, k: &str| {
-            r.map_err(|e| self.invalid(s, format!("{key}.{k}"), e.to_string()))
+            r.map_err(|e| self.invalid_because(s, format!("{key}.{k}"), e))
         };
         let solid = match shape {
             RawShape::Box => {
@@ -351,7 +369,7 @@ impl Reader<'_> {
                 let resolved =
                     if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { self.base.join(&path) };
                 let mesh = load_mesh(&resolved, scale)
-                    .map_err(|e| self.invalid(path_span, format!("{key}.path"), e.to_string()))?;
+                    .map_err(|e| self.invalid_because(path_span, format!("{key}.path"), e))?;
                 Shape::Mesh(Box::new(mesh))
             }
             RawShape::Trajectory => self.trajectory(&key, raw)?,
@@ -382,16 +400,18 @@ impl Reader<'_> {
             return Err(self.invalid(path_span, format!("{key}.path"), "must name a .csv or .mcap file"));
         }
         let resolved = if Path::new(&path).is_absolute() { PathBuf::from(&path) } else { self.base.join(&path) };
-        let points = load_trajectory(&resolved, topic, scale).map_err(|e| match (&e, &p.topic) {
-            (TrajectoryError::Topic { .. }, Some(t)) => self.invalid(t.span(), format!("{key}.topic"), e.to_string()),
-            _ => self.invalid(path_span.clone(), format!("{key}.path"), e.to_string()),
+        let points = load_trajectory(&resolved, topic, scale).map_err(|e| {
+            match (matches!(e, TrajectoryError::Topic { .. }), &p.topic) {
+                (true, Some(t)) => self.invalid_because(t.span(), format!("{key}.topic"), e),
+                _ => self.invalid_because(path_span.clone(), format!("{key}.path"), e),
+            }
         })?;
         let solid = TrajectorySolid::new(points, radius).map_err(|e| match e {
             TrajectoryError::NotPositive { .. } => {
                 let s = p.radius.as_ref().map_or(raw.span(), S::span);
-                self.invalid(s, format!("{key}.radius"), e.to_string())
+                self.invalid_because(s, format!("{key}.radius"), e)
             }
-            _ => self.invalid(path_span.clone(), format!("{key}.path"), e.to_string()),
+            _ => self.invalid_because(path_span.clone(), format!("{key}.path"), e),
         })?;
         Ok(Shape::Trajectory(Box::new(solid)))
     }
@@ -528,7 +548,7 @@ impl Spec {
                 evaluate.index = index
                     .get_ref()
                     .parse()
-                    .map_err(|err: CoreError| reader.invalid(index.span(), "evaluate.index", err.to_string()))?;
+                    .map_err(|err: CoreError| reader.invalid_because(index.span(), "evaluate.index", err))?;
             }
             if let Some(r) = &e.resolution {
                 evaluate.resolution_mm = reader.checked(r.span(), options::resolution_mm(*r.get_ref()))?;
@@ -537,7 +557,7 @@ impl Spec {
                 evaluate.unreachable = u
                     .get_ref()
                     .parse()
-                    .map_err(|err: GeometryError| reader.invalid(u.span(), "evaluate.unreachable", err.to_string()))?;
+                    .map_err(|err: GeometryError| reader.invalid_because(u.span(), "evaluate.unreachable", err))?;
             }
             if let Some(b) = &e.bands {
                 let n = reader.checked(b.span(), options::bands(i128::from(*b.get_ref())))?;

@@ -46,6 +46,7 @@ impl Reader<'_> {
             key: key.into(),
             message: message.into(),
             source_text: self.source.clone(),
+            cause: None,
         }
     }
 
