@@ -489,12 +489,27 @@ impl pulp::WithSimd for SumLoop<'_> {
 
     #[expect(clippy::inline_always, reason = "the level's `with_simd` is where the loop is compiled for it")]
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> (f64, u64) {
+    fn with_simd<S: pulp::Simd>(self, simd: S) -> (f64, u64) {
         let Self { grid, values, origin: o, xs, ys, zs, mut sum } = self;
         let n = xs.len().min(ys.len()).min(zs.len());
         let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
         let mut count = 0;
-        for i in 0..n {
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if let Some(&v3) = (&simd as &dyn std::any::Any).downcast_ref::<pulp::x86::V3>() {
+            let four = Four::new(v3, grid, o);
+            done = n - n % 4;
+            for i in (0..done).step_by(4) {
+                let (mu, reached) = four.values(values, &xs[i..i + 4], &ys[i..i + 4], &zs[i..i + 4]);
+                // Zero where not reached, added lane by lane in point order: the sum of the scalar loop, bit for bit.
+                let add = v3.select_f64x4(reached, mu, v3.splat_f64x4(0.0));
+                sum = sum + add.0 + add.1 + add.2 + add.3;
+                count += u64::from(v3.avx._mm256_movemask_pd(pulp::cast(reached)).count_ones());
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = simd;
+        for i in done..n {
             let mu = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
             // Adding 0 where the map does not reach leaves the sum as skipping the point would: no branch.
             let reached = !mu.is_nan();
@@ -502,6 +517,62 @@ impl pulp::WithSimd for SumLoop<'_> {
             count += u64::from(reached);
         }
         (sum, count)
+    }
+}
+
+/// [`Grid::value`] at four points at once, in AVX2: the voxel's index formed in four lanes by the same operations
+/// (so the same voxel, bit for bit), the four values then read one by one (a gather needs `unsafe`, which this
+/// crate forbids, and is no faster on the processors measured).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Four {
+    simd: pulp::x86::V3,
+    lo: [pulp::f64x4; 3],
+    origin: [pulp::f64x4; 3],
+    dims: [pulp::f64x4; 3],
+    per_mm: pulp::f64x4,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Four {
+    #[expect(clippy::inline_always, reason = "inlined into the level's compiled lookup loop")]
+    #[inline(always)]
+    fn new(simd: pulp::x86::V3, grid: Grid, origin: [f64; 3]) -> Self {
+        Self {
+            simd,
+            lo: grid.lo.map(|v| simd.splat_f64x4(v)),
+            origin: origin.map(|v| simd.splat_f64x4(v)),
+            dims: grid.dims.map(|v| simd.splat_f64x4(v)),
+            per_mm: simd.splat_f64x4(grid.per_mm),
+        }
+    }
+
+    /// μ at the four points `(xs[i], ys[i], zs[i]) + origin` (each slice four long), and the mask of those the map
+    /// reaches (μ is NaN in the others).
+    #[expect(clippy::inline_always, reason = "inlined into the level's compiled lookup loop")]
+    #[inline(always)]
+    fn values(&self, values: &[f32], xs: &[f64], ys: &[f64], zs: &[f64]) -> (pulp::f64x4, pulp::m64x4) {
+        let simd = self.simd;
+        let zero = simd.splat_f64x4(0.0);
+        let mut inside = simd.cmp_eq_f64x4(zero, zero);
+        let mut at = [zero; 3];
+        for (a, p) in [xs, ys, zs].into_iter().enumerate() {
+            let p = pulp::f64x4(p[0], p[1], p[2], p[3]);
+            let f = simd.mul_f64x4(simd.sub_f64x4(simd.add_f64x4(p, self.origin[a]), self.lo[a]), self.per_mm);
+            // NaN fails both comparisons.
+            let range = simd.and_m64x4(simd.cmp_ge_f64x4(f, zero), simd.cmp_lt_f64x4(f, self.dims[a]));
+            inside = simd.and_m64x4(inside, range);
+            at[a] = simd.floor_f64x4(f);
+        }
+        let index = simd
+            .add_f64x4(at[0], simd.mul_f64x4(self.dims[0], simd.add_f64x4(at[1], simd.mul_f64x4(self.dims[1], at[2]))));
+        // Inside the box a whole number in [0, voxels), voxels < 2³¹ (`MAX_VOXELS`); 0 outside.
+        let index: [i32; 4] = pulp::cast(simd.convert_f64x4_to_i32x4(simd.select_f64x4(inside, index, zero)));
+        let read = |v: i32| values.get(v as usize).copied().unwrap_or(f32::NAN);
+        let mu =
+            simd.convert_f32x4_to_f64x4(pulp::f32x4(read(index[0]), read(index[1]), read(index[2]), read(index[3])));
+        let reached = simd.and_m64x4(inside, simd.is_not_nan_f64x4(mu));
+        (simd.select_f64x4(reached, mu, simd.splat_f64x4(f64::NAN)), reached)
     }
 }
 
@@ -522,11 +593,27 @@ impl pulp::WithSimd for StoreLoop<'_> {
 
     #[expect(clippy::inline_always, reason = "the level's `with_simd` is where the loop is compiled for it")]
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
         let Self { grid, values, origin: o, xs, ys, zs, mu, reachable } = self;
         let n = xs.len().min(ys.len()).min(zs.len()).min(mu.len()).min(reachable.len());
         let (xs, ys, zs, mu, reachable) = (&xs[..n], &ys[..n], &zs[..n], &mut mu[..n], &mut reachable[..n]);
-        for i in 0..n {
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if let Some(&v3) = (&simd as &dyn std::any::Any).downcast_ref::<pulp::x86::V3>() {
+            let four = Four::new(v3, grid, o);
+            done = n - n % 4;
+            for i in (0..done).step_by(4) {
+                let (at, reached) = four.values(values, &xs[i..i + 4], &ys[i..i + 4], &zs[i..i + 4]);
+                mu[i..i + 4].copy_from_slice(&pulp::cast::<_, [f64; 4]>(at));
+                let reached = v3.avx._mm256_movemask_pd(pulp::cast(reached));
+                for (lane, r) in reachable[i..i + 4].iter_mut().enumerate() {
+                    *r = reached & (1 << lane) != 0;
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = simd;
+        for i in done..n {
             let at = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
             mu[i] = f64::from(at);
             reachable[i] = !at.is_nan();
