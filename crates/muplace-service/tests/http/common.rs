@@ -23,11 +23,15 @@ pub fn evaluable() -> Vec<(&'static str, &'static str)> {
 /// Where to post [`long_spec`]: the largest budget.
 pub const LONG_JOB: &str = "/v1/optimise?budget=10000000";
 
-/// A spec whose optimisation runs for minutes: the shoulder explored at its full resolution (30 times the work
-/// of the default coarse exploration) with the largest budget. The tests stop it; it never finishes.
+/// A spec whose optimisation runs for minutes: the shoulder at 0.6 mm (37 times the samples of its 2 mm, within
+/// the service's cap), explored at that resolution too, with the largest budget. Its search converges after about
+/// 12 000 evaluations, as the default shoulder's does in about a second, but here each one costs about 15 ms on two
+/// cores: the tests stop it long before it would finish.
 pub fn long_spec() -> String {
     assert!(SHOULDER.trim_end().ends_with("seed = 0"), "the shoulder example should end in its [optimise] table");
-    format!("{}\ncoarse_resolution = 2.0\n", SHOULDER.trim_end())
+    let fine = SHOULDER.replacen("\nresolution = 2.0\n", "\nresolution = 0.6\n", 1);
+    assert_ne!(fine, SHOULDER, "the shoulder example should set `resolution = 2.0` in its [evaluate] table");
+    format!("{}\ncoarse_resolution = 0.6\n", fine.trim_end())
 }
 
 /// The `evaluate --json` text of `toml`, computed in this process by muplace-spec as the CLI does it.
