@@ -172,43 +172,82 @@ fn encode(map: &VoxelMap, key: &str) -> Vec<u8> {
     out
 }
 
-/// A little-endian reader over a byte slice that reports running out as a truncated file.
-struct Reader<'a>(&'a [u8]);
+/// A little-endian reader over a map file that feeds every byte it reads to the checksum and reports running out
+/// as a truncated file. The arrays are read through a small buffer straight into their vectors: the file is never
+/// held whole in memory beside the map it becomes.
+struct Reader<R> {
+    inner: R,
+    /// Bytes of the file not read yet.
+    left: u64,
+    crc: crc32fast::Hasher,
+}
 
-impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], CacheMiss> {
-        if self.0.len() < n {
+/// Bytes per read of an array.
+const CHUNK: usize = 1 << 16;
+
+impl<R: std::io::Read> Reader<R> {
+    fn fill(&mut self, buf: &mut [u8]) -> Result<(), CacheMiss> {
+        if buf.len() as u64 > self.left {
             return Err(CacheMiss::Truncated);
         }
-        let (head, rest) = self.0.split_at(n);
-        self.0 = rest;
-        Ok(head)
+        self.inner.read_exact(buf).map_err(|_| CacheMiss::Truncated)?;
+        self.left -= buf.len() as u64;
+        self.crc.update(buf);
+        Ok(())
+    }
+
+    fn bytes<const N: usize>(&mut self) -> Result<[u8; N], CacheMiss> {
+        let mut out = [0; N];
+        self.fill(&mut out)?;
+        Ok(out)
     }
 
     fn u64(&mut self) -> Result<u64, CacheMiss> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().map_err(|_| CacheMiss::Truncated)?))
+        self.bytes().map(u64::from_le_bytes)
     }
 
     fn f64(&mut self) -> Result<f64, CacheMiss> {
-        Ok(f64::from_bits(self.u64()?))
+        self.u64().map(f64::from_bits)
+    }
+
+    /// `n` values of four bytes each, converted by `from`.
+    fn values<T>(&mut self, n: usize, from: impl Fn([u8; 4]) -> T) -> Result<Vec<T>, CacheMiss> {
+        let mut out = Vec::with_capacity(n);
+        let mut chunk = vec![0; CHUNK.min(n * 4)];
+        while out.len() < n {
+            let buf = &mut chunk[..(n - out.len()).min(CHUNK / 4) * 4];
+            self.fill(buf)?;
+            out.extend(buf.chunks_exact(4).map(|b| from([b[0], b[1], b[2], b[3]])));
+        }
+        Ok(out)
     }
 }
 
-/// The map in `bytes`, if they are a whole, uncorrupted map file of `key` with the box and samples of `plan`.
+/// The map in `file` (`len` bytes long), if it is a whole, uncorrupted map file of `key` with the box and samples
+/// of `plan`.
 ///
 /// # Errors
-/// Why the bytes were not used ([`CacheMiss`]).
-pub(crate) fn decode(bytes: &[u8], key: &str, plan: &VoxelPlan, voxel_mm: f64) -> Result<VoxelMap, CacheMiss> {
-    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+/// Why the file was not used ([`CacheMiss`]).
+fn decode(
+    file: impl std::io::Read,
+    len: u64,
+    key: &str,
+    plan: &VoxelPlan,
+    voxel_mm: f64,
+) -> Result<VoxelMap, CacheMiss> {
+    let mut r = Reader { inner: file, left: len, crc: crc32fast::Hasher::new() };
+    if r.bytes::<8>().map_err(|_| CacheMiss::Foreign)? != *MAGIC {
         return Err(CacheMiss::Foreign);
     }
-    let mut r = Reader(&bytes[MAGIC.len()..]);
-    let version = u32::from_le_bytes(r.take(4)?.try_into().map_err(|_| CacheMiss::Truncated)?);
-    if version != MAP_FORMAT_VERSION {
+    if u32::from_le_bytes(r.bytes()?) != MAP_FORMAT_VERSION {
         return Err(CacheMiss::Stale);
     }
-    let key_len = usize::try_from(r.u64()?).map_err(|_| CacheMiss::Stale)?;
-    if key_len != key.len() || r.take(key_len)? != key.as_bytes() {
+    if usize::try_from(r.u64()?).ok() != Some(key.len()) {
+        return Err(CacheMiss::Stale);
+    }
+    let mut stored_key = vec![0; key.len()];
+    r.fill(&mut stored_key)?;
+    if stored_key != key.as_bytes() {
         return Err(CacheMiss::Stale);
     }
     let lo = [r.f64()?, r.f64()?, r.f64()?];
@@ -225,23 +264,20 @@ pub(crate) fn decode(bytes: &[u8], key: &str, plan: &VoxelPlan, voxel_mm: f64) -
     if starts != 0 && starts != voxels {
         return Err(CacheMiss::Stale);
     }
-    // The body's length, then the checksum over everything before it.
-    let body = (voxels * 12 + starts * 4) as usize;
-    if r.0.len() != body + 4 {
+    // The body's length and the checksum after it, before anything is read into memory.
+    if r.left != voxels * 12 + starts * 4 + 4 {
         return Err(CacheMiss::Truncated);
     }
-    let (data, crc) = bytes.split_at(bytes.len() - 4);
-    if crc32fast::hash(data).to_le_bytes() != crc {
-        return Err(CacheMiss::Corrupt);
-    }
-    let floats = |chunk: &[u8]| chunk.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
     let n = voxels as usize;
     let mut mu: [Vec<f32>; 3] = Default::default();
     for values in &mut mu {
-        *values = floats(r.take(n * 4)?);
+        *values = r.values(n, f32::from_le_bytes)?;
     }
-    let start =
-        r.take(starts as usize * 4)?.chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    let start = r.values(starts as usize, u32::from_le_bytes)?;
+    let computed = std::mem::take(&mut r.crc).finalize();
+    if u32::from_le_bytes(r.bytes()?) != computed {
+        return Err(CacheMiss::Corrupt);
+    }
     Ok(VoxelMap { lo, voxel_mm, per_mm: 1.0 / voxel_mm, dims: plan.dims, mu, start, samples })
 }
 
@@ -250,8 +286,9 @@ pub(crate) fn decode(bytes: &[u8], key: &str, plan: &VoxelPlan, voxel_mm: f64) -
 /// # Errors
 /// Why there is none to use ([`CacheMiss`]).
 pub(crate) fn load(dir: &Path, key: &str, plan: &VoxelPlan, voxel_mm: f64) -> Result<VoxelMap, CacheMiss> {
-    let bytes = std::fs::read(path_for(dir, key)).map_err(|_| CacheMiss::Missing)?;
-    decode(&bytes, key, plan, voxel_mm)
+    let file = std::fs::File::open(path_for(dir, key)).map_err(|_| CacheMiss::Missing)?;
+    let len = file.metadata().map_err(|_| CacheMiss::Missing)?.len();
+    decode(file, len, key, plan, voxel_mm)
 }
 
 /// Writes `map` to `dir` under `key`, atomically (a temporary file renamed over the target).
