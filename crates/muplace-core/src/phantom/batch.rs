@@ -263,15 +263,18 @@ impl PhantomDevice {
                 cells[k] = if valid & yaw { cell } else { MAGIC };
             }
             // Pass 2: one read per point (a gather); boundary cells (rare) go to the exact tests.
+            let mut breach = [false; BLOCK];
+            let breach = &mut breach[..n];
             for k in 0..n {
                 let class = grid.padded_class(crate::reach::index_bits(cells[k]));
-                let reachable = if class == crate::reach::BOUNDARY {
+                breach[k] = if class == crate::reach::BOUNDARY {
                     self.exact_reachable([bx[k], by[k], bz[k]])
                 } else {
                     class == crate::reach::INSIDE
                 };
-                sink.put(b * BLOCK + k, bmu[k], reachable);
             }
+            // Pass 3: the block to the sink at once, so that a sum stays in a register over the block.
+            sink.put_block(b * BLOCK, bmu, breach);
         }
     }
 
@@ -305,9 +308,9 @@ impl<I: IndexFn, M: Mapping, S: Sink> pulp::WithSimd for KernelBlocks<'_, '_, I,
     }
 }
 
-/// Where the batch kernel puts each point's `(μ, reachable)`.
+/// Where the batch kernel puts each point's `(μ, reachable)`: a block of points at once, from point `first` on.
 trait Sink {
-    fn put(&mut self, i: usize, mu: f64, reachable: bool);
+    fn put_block(&mut self, first: usize, mu: &[f64], reachable: &[bool]);
 }
 
 /// Into output arrays.
@@ -318,9 +321,10 @@ struct Store<'a> {
 
 impl Sink for Store<'_> {
     #[inline(always)]
-    fn put(&mut self, i: usize, mu: f64, reachable: bool) {
-        self.mu[i] = mu;
-        self.reachable[i] = reachable;
+    fn put_block(&mut self, first: usize, mu: &[f64], reachable: &[bool]) {
+        let n = mu.len().min(reachable.len());
+        self.mu[first..first + n].copy_from_slice(&mu[..n]);
+        self.reachable[first..first + n].copy_from_slice(&reachable[..n]);
     }
 }
 
@@ -333,9 +337,15 @@ struct Sum {
 
 impl Sink for Sum {
     #[inline(always)]
-    fn put(&mut self, _: usize, mu: f64, reachable: bool) {
-        self.sum += if reachable { mu } else { 0.0 };
-        self.count += u64::from(reachable);
+    fn put_block(&mut self, _: usize, mu: &[f64], reachable: &[bool]) {
+        // Locals, not the fields: a sum read and written through `self` on every point would make each addition
+        // wait for the previous one's store.
+        let (mut sum, mut count) = (self.sum, self.count);
+        for (&mu, &reachable) in mu.iter().zip(reachable) {
+            sum += if reachable { mu } else { 0.0 };
+            count += u64::from(reachable);
+        }
+        (self.sum, self.count) = (sum, count);
     }
 }
 
