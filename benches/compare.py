@@ -464,7 +464,8 @@ def render(r: dict, quick: bool, de_maxiter: int, threads: int) -> str:
       f"numpy {r['numpy']}, scipy {r['scipy']}")
     loaded = m["load"][0] > 1.5
     w(f"- Load average when the run started: {', '.join(f'{x:.2f}' for x in m['load'])}"
-      + (" — **the machine was loaded** (other engineers' builds on the same two cores): every time below is "
+      + (" — **the machine was loaded** (a load average above 1.5 on two cores: other work, or this "
+         "script's own builds just before): every time below is "
          "inflated by the load, ratios against the Python baselines (measured under the same load) less so; "
          "expect parallel speed-ups below 2×\n" if loaded else " (a quiet machine)\n"))
 
@@ -687,8 +688,18 @@ sys) is the figure to compare with the goals; every ratio against scipy's DE was
   cube (0.12–0.5 s: the cube's cost) and of 29 310 on the shoulder; the process's fixed part (device, samplings,
   report, sensitivity) about 0.03 s on the shoulder and 0.05 s on the cube. A polish of 50 evaluations on the cube
   would need the medium optimum to be feasible and converged at the fine resolution already; a faster μ_v
-  kernel (the cube at 2 mm in 0.2 ms instead of ~1.1 ms) would bring the cube near the goal at the same
+  kernel (the cube at 2 mm in 0.2 ms, the goal above) would bring the cube near the goal at the same
   evaluations.
+- **μ_v's sum kept in a register (2026-12-24)**: a profile of `mu_v/cube_2mm` (`perf record` on the criterion
+  binary, `perf annotate` of the kernel) put 38 % of the kernel's samples on one scalar store: the in-order sum
+  lived in the sink behind a pointer, so every point's addition waited for the previous one's store and reload.
+  The kernel now hands the sink a block of 256 points at once (μ and reachability), and the sum runs over the block
+  in locals: the same additions in the same order, so the same bits (every pinned μ_v test passes unchanged). On
+  the idle machine (full criterion runs, medians): `mu_v/cube_2mm` 570 → 433 µs, `mu_v/shoulder_2mm` 161 → 118
+  µs, the medium stage's `mu_v/cube_medium_4mm` 110 → 61 µs, the coarse stage's 8.6 → 5.9 µs; the store kernel
+  (`point_cube_a2/analytic_batch*`) is unchanged. A profile of the cube's default `muplace optimise` afterwards
+  (`perf record -F 5000 -g`, 2 400 samples) puts 71 % of the process in the kernel (79 % before), now spent in its
+  square roots and divisions, and about 10 % in the scheduler (rayon's idle workers yielding on two cores).
 - **What stands in the way of the goals this run does not meet** (the goal table above says by how much):
   - *The batch kernel at 1.5 ns/pt and μ_v of the cube at 0.2 ms*: the kernel runs the AVX2 (or AVX-512) loop
     chosen at run time, and its cost is the divide/square-root unit (4 square roots and 2 divisions per point,
@@ -703,7 +714,7 @@ sys) is the figure to compare with the goals; every ratio against scipy's DE was
     output arrays every call (9 MB of new pages, touched for the first time) and reads the 24 MB input in row
     order, while criterion's kernel writes into buffers it reuses; these memory costs were not profiled further.
     ≥ 50× numpy needs the kernel goal first (the binding cannot be faster than the kernel it calls).
-  - *`muplace optimise` at 0.10 s / 0.15 s and ≥ 100× DE*: the profile above (79 % in the μ_v kernel) makes the
+  - *`muplace optimise` at 0.10 s / 0.15 s and ≥ 100× DE*: the profiles above (71–79 % in the μ_v kernel) make the
     process's time the number of samples scored. DE on the 5 mm sampling scores about 1 900 samples per
     candidate on the shoulder and 8 000 on the cube (the binding's sampling cache samples the EW once, so each
     candidate costs only its μ_v sum), so 100× that DE run asks for the whole muplace process in a few tens of
