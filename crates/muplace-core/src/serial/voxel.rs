@@ -494,21 +494,18 @@ impl pulp::WithSimd for SumLoop<'_> {
         let n = xs.len().min(ys.len()).min(zs.len());
         let (xs, ys, zs) = (&xs[..n], &ys[..n], &zs[..n]);
         let mut count = 0;
-        let mut done = 0;
-        #[cfg(target_arch = "x86_64")]
-        if let Some(&v3) = (&simd as &dyn std::any::Any).downcast_ref::<pulp::x86::V3>() {
-            let four = Four::new(v3, grid, o);
-            done = n - n % 4;
-            for i in (0..done).step_by(4) {
-                let (mu, reached) = four.values(values, &xs[i..i + 4], &ys[i..i + 4], &zs[i..i + 4]);
-                // Zero where not reached, added lane by lane in point order: the sum of the scalar loop, bit for bit.
-                let add = v3.select_f64x4(reached, mu, v3.splat_f64x4(0.0));
-                sum = sum + add.0 + add.1 + add.2 + add.3;
-                count += u64::from(v3.avx._mm256_movemask_pd(pulp::cast(reached)).count_ones());
-            }
-        }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = simd;
+        let done = {
+            let _ = simd;
+            0
+        };
+        #[cfg(target_arch = "x86_64")]
+        let done = by_fours(simd, grid, values, o, (xs, ys, zs), |v3, _, mu, reached| {
+            // Zero where not reached, added lane by lane in point order: the sum of the scalar loop, bit for bit.
+            let add = v3.select_f64x4(reached, mu, v3.splat_f64x4(0.0));
+            sum = sum + add.0 + add.1 + add.2 + add.3;
+            count += u64::from(v3.avx._mm256_movemask_pd(pulp::cast(reached)).count_ones());
+        });
         for i in done..n {
             let mu = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
             // Adding 0 where the map does not reach leaves the sum as skipping the point would: no branch.
@@ -518,6 +515,31 @@ impl pulp::WithSimd for SumLoop<'_> {
         }
         (sum, count)
     }
+}
+
+/// When `simd` is the AVX2 level, `each(simd, i, μ, reached)` for the points `i..i + 4` from the first on, four
+/// at a time ([`Four::values`]); returns how many points it did, the rest (fewer than four) being the caller's,
+/// point by point. At any other level it does nothing and returns 0.
+#[cfg(target_arch = "x86_64")]
+#[expect(clippy::inline_always, reason = "inlined into the level's compiled lookup loop")]
+#[inline(always)]
+fn by_fours<S: pulp::Simd>(
+    simd: S,
+    grid: Grid,
+    values: &[f32],
+    origin: [f64; 3],
+    (xs, ys, zs): (&[f64], &[f64], &[f64]),
+    mut each: impl FnMut(pulp::x86::V3, usize, pulp::f64x4, pulp::m64x4),
+) -> usize {
+    let Some(&v3) = (&simd as &dyn std::any::Any).downcast_ref::<pulp::x86::V3>() else { return 0 };
+    let four = Four::new(v3, grid, origin);
+    let n = xs.len().min(ys.len()).min(zs.len());
+    let done = n - n % 4;
+    for i in (0..done).step_by(4) {
+        let (mu, reached) = four.values(values, &xs[i..i + 4], &ys[i..i + 4], &zs[i..i + 4]);
+        each(v3, i, mu, reached);
+    }
+    done
 }
 
 /// [`Grid::value`] at four points at once, in AVX2: the voxel's index formed in four lanes by the same operations
@@ -597,22 +619,19 @@ impl pulp::WithSimd for StoreLoop<'_> {
         let Self { grid, values, origin: o, xs, ys, zs, mu, reachable } = self;
         let n = xs.len().min(ys.len()).min(zs.len()).min(mu.len()).min(reachable.len());
         let (xs, ys, zs, mu, reachable) = (&xs[..n], &ys[..n], &zs[..n], &mut mu[..n], &mut reachable[..n]);
-        let mut done = 0;
-        #[cfg(target_arch = "x86_64")]
-        if let Some(&v3) = (&simd as &dyn std::any::Any).downcast_ref::<pulp::x86::V3>() {
-            let four = Four::new(v3, grid, o);
-            done = n - n % 4;
-            for i in (0..done).step_by(4) {
-                let (at, reached) = four.values(values, &xs[i..i + 4], &ys[i..i + 4], &zs[i..i + 4]);
-                mu[i..i + 4].copy_from_slice(&pulp::cast::<_, [f64; 4]>(at));
-                let reached = v3.avx._mm256_movemask_pd(pulp::cast(reached));
-                for (lane, r) in reachable[i..i + 4].iter_mut().enumerate() {
-                    *r = reached & (1 << lane) != 0;
-                }
-            }
-        }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = simd;
+        let done = {
+            let _ = simd;
+            0
+        };
+        #[cfg(target_arch = "x86_64")]
+        let done = by_fours(simd, grid, values, o, (xs, ys, zs), |v3, i, at, reached| {
+            mu[i..i + 4].copy_from_slice(&pulp::cast::<_, [f64; 4]>(at));
+            let reached = v3.avx._mm256_movemask_pd(pulp::cast(reached));
+            for (lane, r) in reachable[i..i + 4].iter_mut().enumerate() {
+                *r = reached & (1 << lane) != 0;
+            }
+        });
         for i in done..n {
             let at = grid.value(values, [xs[i] + o[0], ys[i] + o[1], zs[i] + o[2]]);
             mu[i] = f64::from(at);
