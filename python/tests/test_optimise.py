@@ -145,9 +145,11 @@ def test_gil_is_released_while_optimising(a2: muplace.Spec, no_forced_switches: 
         if seen:
             raise Stop(f"the other thread ran after progress call {seen[0]}")
 
+    # Progress is reported about every 50 ms: at 1 mm the search makes about 17 calls in a second, so the other
+    # thread has many chances to run between two of them (at 4 mm the search ends after 2 calls).
     try:
         with pytest.raises(Stop, match="the other thread ran"):
-            a2.optimise(seed=0, budget=20_000, resolution=4.0, progress=progress)
+            a2.optimise(seed=0, budget=20_000, resolution=1.0, progress=progress)
     finally:
         go.set()
         thread.join()

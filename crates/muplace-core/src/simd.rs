@@ -7,7 +7,10 @@
 //! aarch64 NEON is the baseline). The code is the same at every level, the compiler never contracts `a·b + c`
 //! into a fused multiply-add on its own, and IEEE addition, multiplication, division and square root round the
 //! same at every vector width: every level gives the same bits (a unit test runs each level the processor has
-//! on the same inputs).
+//! on the same inputs). Where the compiler cannot vectorise a loop on its own (the serial family's voxel lookups,
+//! whose index needs a float-to-integer conversion and a read per point), the operation also has code of its own
+//! for AVX2, reached by downcasting the level to `pulp::x86::V3` and written with pulp's safe AVX2 operations, in
+//! the same order as the scalar code, so that it too gives the same bits.
 //!
 //! The environment variable `MUPLACE_SIMD` (`baseline` or `avx2`), read once per process, pins the level (one
 //! the processor lacks is ignored): for benchmarks of one level against another, and to rule the dispatch out

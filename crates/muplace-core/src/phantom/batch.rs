@@ -263,18 +263,18 @@ impl PhantomDevice {
                 cells[k] = if valid & yaw { cell } else { MAGIC };
             }
             // Pass 2: one read per point (a gather); boundary cells (rare) go to the exact tests.
-            let mut breach = [false; BLOCK];
-            let breach = &mut breach[..n];
+            let mut reachable = [false; BLOCK];
+            let reachable = &mut reachable[..n];
             for k in 0..n {
                 let class = grid.padded_class(crate::reach::index_bits(cells[k]));
-                breach[k] = if class == crate::reach::BOUNDARY {
+                reachable[k] = if class == crate::reach::BOUNDARY {
                     self.exact_reachable([bx[k], by[k], bz[k]])
                 } else {
                     class == crate::reach::INSIDE
                 };
             }
             // Pass 3: the block to the sink at once, so that a sum stays in a register over the block.
-            sink.put_block(b * BLOCK, bmu, breach);
+            sink.put_block(b * BLOCK, bmu, reachable);
         }
     }
 

@@ -544,7 +544,7 @@ fn by_fours<S: pulp::Simd>(
 
 /// [`Grid::value`] at four points at once, in AVX2: the voxel's index formed in four lanes by the same operations
 /// (so the same voxel, bit for bit), the four values then read one by one (a gather needs `unsafe`, which this
-/// crate forbids, and is no faster on the processors measured).
+/// crate forbids).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
 struct Four {
