@@ -198,9 +198,11 @@ def test_ctrl_c_interrupts_optimise(a2: muplace.Spec, no_forced_switches: None) 
         calls.append(n)
         started.set()
 
+    # At 1 mm the search runs for about a second (progress about every 50 ms): it cannot end before the interrupt
+    # arrives, which a budget alone no longer ensures (the default search converges in a fraction of a second).
     try:
         with pytest.raises(KeyboardInterrupt):
-            a2.optimise(seed=0, budget=200_000, progress=progress)
+            a2.optimise(seed=0, budget=200_000, resolution=1.0, progress=progress)
     finally:
         started.set()
         thread.join()

@@ -250,9 +250,19 @@ fn a_killed_sweep_resumes_without_losing_or_duplicating_a_case() {
     assert_eq!(without_seconds(&resumed), without_seconds(&read_parquet(&fresh)));
 }
 
-/// Three explicit cases of a small box: two quick optimisations, then one whose budget is `last_budget`.
-fn three_case_sweep(dir: &Path, last_budget: u64) -> PathBuf {
+/// Three explicit cases of a small box: two quick optimisations, then one that is quick too or, when `long`, runs
+/// for minutes: ten million evaluations, explored and scored at 0.6 mm (a budget alone does not make a long case:
+/// the search converges after about ten thousand evaluations whatever its budget).
+fn three_case_sweep(dir: &Path, long: bool) -> PathBuf {
     let path = dir.join("three.toml");
+    let last = if long {
+        format!(
+            "\"optimise.budget\" = {}\n\"evaluate.resolution\" = 0.6\n\"optimise.coarse_resolution\" = 0.6",
+            muplace::spec::MAX_BUDGET
+        )
+    } else {
+        "\"optimise.budget\" = 300".to_owned()
+    };
     let text = format!(
         r#"
 [sweep]
@@ -263,7 +273,7 @@ budget = 300
 "optimise.seed" = 1
 [[case]]
 "optimise.seed" = 2
-"optimise.budget" = {last_budget}
+{last}
 [base.evaluate]
 resolution = 4.0
 [[base.part]]
@@ -277,10 +287,10 @@ size = [60.0, 60.0, 60.0]
 
 #[test]
 fn ctrl_c_keeps_the_finished_cases_and_a_rerun_completes() {
-    // Deterministic: the signal goes once the journal holds the two quick cases, while the third case (ten million
-    // evaluations) runs: it cannot end first, so the sweep is always interrupted in that case.
+    // Deterministic: the signal goes once the journal holds the two quick cases, while the third case (minutes of
+    // search) runs: it cannot end first, so the sweep is always interrupted in that case.
     let dir = tempdir();
-    let sweep = three_case_sweep(dir.path(), muplace::spec::MAX_BUDGET);
+    let sweep = three_case_sweep(dir.path(), true);
     let out = dir.path().join("interrupted.csv");
     let mut child = spawn_sweep(&sweep, &out);
     wait_for_journal(&mut child, &journal(&out), 2);
@@ -293,7 +303,7 @@ fn ctrl_c_keeps_the_finished_cases_and_a_rerun_completes() {
     let kept = std::fs::read_to_string(journal(&out)).unwrap_or_default().lines().count();
     assert_eq!(kept, 2, "the two finished cases are kept, the interrupted one is not");
     // The rerun (with the last case made quick: the first two cases are the same cases) reuses both rows.
-    let sweep = three_case_sweep(dir.path(), 300);
+    let sweep = three_case_sweep(dir.path(), false);
     let (code, stdout, err) = muplace(&["sweep", &s(&sweep), "--out", &s(&out), "--json"]);
     assert_eq!(code, 0, "{err}");
     assert_eq!((json(&stdout)["reused"].clone(), json(&stdout)["computed"].clone()), (2.into(), 1.into()));
