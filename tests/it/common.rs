@@ -55,16 +55,9 @@ pub fn catalogue_names() -> Vec<String> {
     muplace::core::catalogue().iter().map(|d| muplace::core::Device::name(d.as_ref()).to_owned()).collect()
 }
 
-/// The shoulder example at 0.6 mm, explored at 0.6 mm too (37 times the samples of its 2 mm), as a spec file in
-/// `dir`: its search converges after about 12 000 evaluations as the default's does in about a second, but here
-/// each costs about 15 ms on two cores, so it runs for minutes. For tests that must interrupt a search that is
-/// certainly still running.
-pub fn long_shoulder(dir: &Path) -> PathBuf {
-    let shoulder = std::fs::read_to_string(root().join("examples/shoulder.toml")).unwrap_or_default();
-    let fine = shoulder.replacen("\nresolution = 2.0\n", "\nresolution = 0.6\n", 1);
-    assert!(fine != shoulder && fine.trim_end().ends_with("seed = 0"), "the shoulder example changed its layout");
-    let path = dir.join("long-shoulder.toml");
-    std::fs::write(&path, format!("{}\ncoarse_resolution = 0.6\n", fine.trim_end()))
-        .unwrap_or_else(|e| unreachable!("{e}"));
-    path
+/// A spec whose optimisation certainly outlasts every test that interrupts it: `tests/fixtures/long-optimisation.toml`,
+/// the shoulder scored and explored at 0.6 mm (about 40 s of search on two cores; a budget alone no longer makes a
+/// search long, since every search converges after about ten thousand evaluations).
+pub fn long_optimisation() -> PathBuf {
+    root().join("tests/fixtures/long-optimisation.toml")
 }

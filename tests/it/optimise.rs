@@ -295,10 +295,9 @@ fn interrupted_json(args: &[&str], handshake: impl Fn(&str) -> bool) -> (serde_j
 
 #[test]
 fn ctrl_c_in_the_cli_prints_the_best_so_far() {
-    // A search of minutes cannot end before the signal (a budget alone does not make one: the default shoulder
-    // converges in about a second whatever its budget).
-    let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
-    let spec = crate::common::long_shoulder(dir.path());
+    // A search of tens of seconds cannot end before the signal (a budget alone does not make one: the default
+    // shoulder converges in about a second whatever its budget).
+    let spec = crate::common::long_optimisation();
     let (v, _) = interrupted_json(&["optimise", &crate::common::s(&spec), "--json", "--budget", "5000000"], |l| {
         l.starts_with("muplace optimise: generation 16,")
     });
@@ -358,9 +357,8 @@ fn compare_honours_the_specs_time_limit_for_the_whole_comparison() {
 
 #[test]
 fn ctrl_c_in_compare_prints_the_devices_so_far_marked_interrupted() {
-    // Each device's search logs its own generations; a search of minutes cannot end before the signal.
-    let dir = tempfile::tempdir().unwrap_or_else(|e| unreachable!("{e}"));
-    let spec = crate::common::long_shoulder(dir.path());
+    // Each device's search logs its own generations; a search of tens of seconds cannot end before the signal.
+    let spec = crate::common::long_optimisation();
     let args = ["compare", &crate::common::s(&spec), "--json", "--budget", "5000000"];
     let (v, log) = interrupted_json(&args, |l| l.contains(": generation 16,"));
     assert_eq!(v["interrupted"], true, "{v}");

@@ -251,8 +251,8 @@ fn a_killed_sweep_resumes_without_losing_or_duplicating_a_case() {
 }
 
 /// Three explicit cases of a small box: two quick optimisations, then one that is quick too or, when `long`, runs
-/// for minutes: ten million evaluations, explored and scored at 0.6 mm (a budget alone does not make a long case:
-/// the search converges after about ten thousand evaluations whatever its budget).
+/// for about 20 s: ten million evaluations, explored and scored at 0.6 mm (a budget alone does not make a long
+/// case: the search converges after about ten thousand evaluations whatever its budget).
 fn three_case_sweep(dir: &Path, long: bool) -> PathBuf {
     let path = dir.join("three.toml");
     let last = if long {
@@ -287,8 +287,8 @@ size = [60.0, 60.0, 60.0]
 
 #[test]
 fn ctrl_c_keeps_the_finished_cases_and_a_rerun_completes() {
-    // Deterministic: the signal goes once the journal holds the two quick cases, while the third case (minutes of
-    // search) runs: it cannot end first, so the sweep is always interrupted in that case.
+    // Deterministic: the signal goes once the journal holds the two quick cases, while the third case (about 20 s
+    // of search) runs: it cannot end first, so the sweep is always interrupted in that case.
     let dir = tempdir();
     let sweep = three_case_sweep(dir.path(), true);
     let out = dir.path().join("interrupted.csv");

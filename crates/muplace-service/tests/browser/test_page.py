@@ -8,7 +8,7 @@ import subprocess
 import urllib.error
 import urllib.request
 
-from conftest import EXAMPLES, Server, Watched, cli, start_server, stop_server
+from conftest import EXAMPLES, ROOT, Server, Watched, cli, start_server, stop_server
 from playwright.sync_api import Page, expect
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
@@ -16,13 +16,9 @@ SHOULDER = (EXAMPLES / "shoulder.toml").read_text()
 A1 = (EXAMPLES / "A1.toml").read_text()
 #: A quick optimisation: the cube of A1 with a small budget (the page's resolution field says 5 mm).
 QUICK = A1 + "\n[optimise]\nbudget = 300\nseed = 3\n"
-#: An optimisation that runs for minutes: the shoulder at 0.6 mm (37 times the samples of its 2 mm, within the
-#: service's cap), explored at that resolution too, with the largest budget. Its search converges after about
-#: 12 000 evaluations, as the default shoulder's does in about a second, but here each one costs about 15 ms.
-LONG = SHOULDER.replace("\nresolution = 2.0\n", "\nresolution = 0.6\n", 1).rstrip() + (
-    "\ncoarse_resolution = 0.6\nbudget = 10000000\n"
-)
-assert "resolution = 0.6" in LONG, "the shoulder example should set `resolution = 2.0` in its [evaluate] table"
+#: An optimisation that outlasts every test that cancels it: the repository's tests/fixtures/long-optimisation.toml,
+#: the shoulder scored and explored at 0.6 mm with the largest budget (about 40 s of search on two cores).
+LONG = (ROOT / "tests" / "fixtures" / "long-optimisation.toml").read_text()
 BAD = "[[part]]\nshape = \"sphere\"\nradus = 3.0\n[placement]\nposition = [0.0, 0.0, 150.0]\n"
 INJECTION_NAME = "<img src=x onerror=\"window.__pwned = 1\"><script>window.__pwned = 2</script>"
 TOKEN = "browser-test-token-0123456789"

@@ -20,19 +20,13 @@ pub fn evaluable() -> Vec<(&'static str, &'static str)> {
     EXAMPLES.into_iter().filter(|(name, _)| *name != "C").collect()
 }
 
-/// Where to post [`long_spec`]: the largest budget.
+/// Where to post [`LONG_SPEC`]: the largest budget.
 pub const LONG_JOB: &str = "/v1/optimise?budget=10000000";
 
-/// A spec whose optimisation runs for minutes: the shoulder at 0.6 mm (37 times the samples of its 2 mm, within
-/// the service's cap), explored at that resolution too, with the largest budget. Its search converges after about
-/// 12 000 evaluations, as the default shoulder's does in about a second, but here each one costs about 15 ms on two
-/// cores: the tests stop it long before it would finish.
-pub fn long_spec() -> String {
-    assert!(SHOULDER.trim_end().ends_with("seed = 0"), "the shoulder example should end in its [optimise] table");
-    let fine = SHOULDER.replacen("\nresolution = 2.0\n", "\nresolution = 0.6\n", 1);
-    assert_ne!(fine, SHOULDER, "the shoulder example should set `resolution = 2.0` in its [evaluate] table");
-    format!("{}\ncoarse_resolution = 0.6\n", fine.trim_end())
-}
+/// A spec whose optimisation certainly outlasts every test that stops it (the repository's
+/// `tests/fixtures/long-optimisation.toml`: the shoulder scored and explored at 0.6 mm, about 40 s of search on
+/// two cores).
+pub const LONG_SPEC: &str = include_str!("../../../../tests/fixtures/long-optimisation.toml");
 
 /// The `evaluate --json` text of `toml`, computed in this process by muplace-spec as the CLI does it.
 pub fn expected_evaluation(toml: &str, o: &muplace_spec::EvaluateOverrides) -> String {

@@ -5,7 +5,7 @@ use std::time::Duration;
 use muplace_service::ServiceConfig;
 
 use crate::client::{Server, delete, events, get, is_terminal, post_toml, wait_job};
-use crate::common::{EXAMPLES, LONG_JOB, SHOULDER, long_spec};
+use crate::common::{EXAMPLES, LONG_JOB, LONG_SPEC, SHOULDER};
 
 /// A small, quick optimisation: the cube of A1 at 5 mm with a small budget.
 const QUICK: &str = "/v1/optimise?resolution=5&budget=300&seed=3";
@@ -65,7 +65,7 @@ fn a_job_runs_to_done_with_progress_events_result_and_figure() {
 fn a_cancelled_job_ends_as_cancelled() {
     let server = Server::default();
     let a = server.addr;
-    let id = submit(a, LONG_JOB, &long_spec());
+    let id = submit(a, LONG_JOB, LONG_SPEC);
     wait_job(a, &id, Duration::from_secs(60), |v| {
         v["status"] == "running" && v["progress"]["evaluations"].as_u64() > Some(0)
     });
@@ -90,12 +90,12 @@ fn a_cancelled_job_ends_as_cancelled() {
 fn a_full_queue_gives_429_and_frees_up() {
     let server = Server::start(ServiceConfig { workers: 1, max_queued_jobs: 2, ..ServiceConfig::default() });
     let a = server.addr;
-    let running = submit(a, LONG_JOB, &long_spec());
+    let running = submit(a, LONG_JOB, LONG_SPEC);
     wait_job(a, &running, Duration::from_secs(60), |v| v["status"] == "running");
-    let q1 = submit(a, LONG_JOB, &long_spec());
-    let q2 = submit(a, LONG_JOB, &long_spec());
+    let q1 = submit(a, LONG_JOB, LONG_SPEC);
+    let q2 = submit(a, LONG_JOB, LONG_SPEC);
     assert_eq!(get(a, &format!("/v1/jobs/{q1}")).json()["status"], "queued");
-    let r = post_toml(a, LONG_JOB, &long_spec());
+    let r = post_toml(a, LONG_JOB, LONG_SPEC);
     let d = r.assert_error(429, "queue_full");
     assert!(d.contains("2 jobs are waiting"), "{d}");
     assert_eq!(r.header("retry-after"), Some("5"));
@@ -108,7 +108,7 @@ fn a_full_queue_gives_429_and_frees_up() {
     let v = delete(a, &format!("/v1/jobs/{q2}")).json();
     assert_eq!(v["status"], "cancelled");
     assert_eq!(v["result"], serde_json::Value::Null);
-    let q3 = submit(a, LONG_JOB, &long_spec());
+    let q3 = submit(a, LONG_JOB, LONG_SPEC);
     for id in [&running, &q1, &q3] {
         delete(a, &format!("/v1/jobs/{id}"));
     }
@@ -124,7 +124,7 @@ fn a_job_past_the_time_limit_fails_with_its_best_so_far() {
     let limit = Duration::from_nanos(1);
     let server = Server::start(ServiceConfig { job_time_limit: limit, ..ServiceConfig::default() });
     let a = server.addr;
-    let id = submit(a, LONG_JOB, &long_spec());
+    let id = submit(a, LONG_JOB, LONG_SPEC);
     let v = wait_job(a, &id, Duration::from_secs(60), is_terminal);
     assert_eq!(v["status"], "failed", "{v}");
     assert_eq!(v["error"]["error"], "time_limit");
@@ -171,10 +171,10 @@ fn finished_jobs_are_forgotten_by_the_janitor() {
 fn at_most_max_retained_jobs_are_kept() {
     let server = Server::start(ServiceConfig { max_retained_jobs: 1, ..ServiceConfig::default() });
     let a = server.addr;
-    let first = submit(a, LONG_JOB, &long_spec());
+    let first = submit(a, LONG_JOB, LONG_SPEC);
     delete(a, &format!("/v1/jobs/{first}"));
     wait_job(a, &first, Duration::from_secs(30), is_terminal);
-    let second = submit(a, LONG_JOB, &long_spec());
+    let second = submit(a, LONG_JOB, LONG_SPEC);
     delete(a, &format!("/v1/jobs/{second}"));
     wait_job(a, &second, Duration::from_secs(30), is_terminal);
     let start = std::time::Instant::now();

@@ -9,10 +9,10 @@ use std::time::{Duration, Instant};
 use muplace_service::ServiceConfig;
 
 use crate::client::{Server, events_signalling, get, post_toml, wait_job};
-use crate::common::{LONG_JOB, long_spec};
+use crate::common::{LONG_JOB, LONG_SPEC};
 
 fn submit_long(addr: SocketAddr) -> String {
-    let r = post_toml(addr, LONG_JOB, &long_spec());
+    let r = post_toml(addr, LONG_JOB, LONG_SPEC);
     assert_eq!(r.status, 202, "{}", r.text());
     r.json()["id"].as_str().unwrap().to_owned()
 }
